@@ -1,0 +1,115 @@
+"""normalkit benchmarks: every figure printed beside its baseline measured in the same run.
+
+    .venv/bin/python benchmarks/run.py [--size 4096] [--repeat 7] [--only generate,cli]
+
+Medians of ``--repeat`` runs; the machines are shared and noisy, so read the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+
+def median_time(fn: Callable[[], object], repeat: int) -> float:
+    fn()  # warm-up (numba compilation, caches)
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def numpy_sobel_baseline(h8: np.ndarray, strength: float = 1.0) -> np.ndarray:
+    """The plain NumPy way: wrap-pad a float32 copy, slice, normalise."""
+    h = np.pad(h8.astype(np.float32) / 255, 1, mode="wrap")
+    gx = ((h[:-2, 2:] + 2 * h[1:-1, 2:] + h[2:, 2:]) - (h[:-2, :-2] + 2 * h[1:-1, :-2] + h[2:, :-2])) / 8
+    gy = ((h[2:, :-2] + 2 * h[2:, 1:-1] + h[2:, 2:]) - (h[:-2, :-2] + 2 * h[:-2, 1:-1] + h[:-2, 2:])) / 8
+    n = np.stack([-strength * gx, strength * gy, np.ones_like(gx)], axis=-1)
+    return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
+def report(name: str, value: float, baseline_name: str, baseline: float, unit: str = "s") -> None:
+    print(f"{name:<44} {value:8.3f} {unit}   {baseline_name:<34} {baseline:8.3f} {unit}   "
+          f"ratio {baseline / value:5.2f}x", flush=True)
+
+
+def bench_generate(size: int, repeat: int) -> None:
+    from normalkit.generate import normals_from_height
+
+    h8 = (np.random.default_rng(0).random((size, size)) * 255).astype(np.uint8)
+    ours = median_time(lambda: normals_from_height(h8, strength=1.0, kernel="sobel", edges="wrap"), repeat)
+    base = median_time(lambda: numpy_sobel_baseline(h8), max(3, repeat // 2))
+    err = np.abs(normals_from_height(h8) - numpy_sobel_baseline(h8)).max()
+    report(f"normals_from_height {size}² u8 sobel (compute)", ours, "plain NumPy slicing (same run)", base)
+    print(f"    max |difference| to the NumPy baseline: {err:.2e}")
+
+
+def _height_png(tmp: Path, size: int) -> Path:
+    from normalkit.io import write_image
+    from normalkit.textures import value_noise
+
+    h = 0.7 * value_noise(size, 64, 1) + 0.3 * value_noise(size, 512, 2)
+    return write_image(tmp / "height.png", np.round(h * 255).astype(np.uint8), overwrite=True)
+
+
+def _run(cmd: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    return time.perf_counter() - t
+
+
+def bench_cli(size: int, repeat: int) -> None:
+    exe = Path(sys.executable).with_name("normalkit")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        src = _height_png(tmp, size)
+        ours_cmd = [str(exe), "generate", str(src), "-o", str(tmp / "ours.png"), "--strength", "4", "--force"]
+        _run(ours_cmd)  # warm the numba cache
+        ours = statistics.median(_run(ours_cmd) for _ in range(repeat))
+        peak = _peak_rss_mb(ours_cmd)
+        gegl = shutil.which("gegl")
+        if gegl:
+            gegl_cmd = [gegl, str(src), "--", "gegl:normal-map", "scale=4", "tileable=true", "gegl:png-save",
+                        f"path={tmp / 'gegl.png'}", "bitdepth=8", "compression=1"]
+            base = statistics.median(_run(gegl_cmd) for _ in range(max(3, repeat // 2)))
+            report(f"normalkit generate {size}² PNG -> 8-bit PNG", ours, "gegl:normal-map (same run)", base)
+        else:
+            print(f"normalkit generate {size}² PNG -> 8-bit PNG        {ours:8.3f} s   (gegl not installed)")
+        print(f"    peak memory of that process: {peak:.0f} MB")
+
+
+def _peak_rss_mb(cmd: list[str]) -> float:
+    """Peak resident memory of ``cmd`` alone: measured by a fresh parent whose only child it is."""
+    probe = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, capture_output=True); "
+             "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+    out = subprocess.run([sys.executable, "-c", probe, *cmd], check=True, capture_output=True, text=True)
+    return int(out.stdout) / 1024  # ru_maxrss is in KiB on Linux
+
+
+BENCHES = {"generate": bench_generate, "cli": bench_cli}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--size", type=int, default=4096)
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ",".join(BENCHES))
+    args = ap.parse_args()
+    for name in args.only.split(","):
+        BENCHES[name.strip()](args.size, args.repeat)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

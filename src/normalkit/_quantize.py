@@ -1,0 +1,56 @@
+"""Compiled quantisation kernels (numba): loaded only when something is encoded.
+
+The rule is that of :mod:`normalkit.codec` (GUIDE §2): ``c = floor((n / 2 + 1/2) * (2^bits - 1) + 1/2)``.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(inline="always", cache=True)
+def tpdf_noise(seed, y, x, c):  # pragma: no cover - compiled
+    """Triangular noise in (-1, 1) steps, a pure function of (seed, y, x, c): reproducible, no array."""
+    k = (np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(y) * np.uint64(0x85EBCA6B)
+         + np.uint64(x) * np.uint64(0xC2B2AE35) + np.uint64(c) * np.uint64(0x27D4EB2F)) & np.uint64(0xFFFFFFFF)
+    u = np.float32(0.0)
+    for sign in (1.0, -1.0):  # two lowbias32 hashes, subtracted
+        k ^= k >> np.uint64(16)
+        k = (k * np.uint64(0x7FEB352D)) & np.uint64(0xFFFFFFFF)
+        k ^= k >> np.uint64(15)
+        k = (k * np.uint64(0x846CA68B)) & np.uint64(0xFFFFFFFF)
+        k ^= k >> np.uint64(16)
+        u += np.float32(sign) * np.float32(k) * np.float32(1.0 / 4294967296.0)
+    return u
+
+
+@numba.njit(inline="always", cache=True)
+def store_row(vals, y, maxv, seed, out):  # pragma: no cover - compiled
+    """Write one row of vectors (W, C) float32 into ``out[y]``: as is when maxv == 0, else quantised
+    with round-half-up, ``c = floor((v / 2 + 1/2) * maxv + 1/2 [+ noise])``, clipped to [0, maxv].
+    ``seed < 0`` means no dither."""
+    w, c = vals.shape
+    if maxv == 0:
+        for x in range(w):
+            for k in range(c):
+                out[y, x, k] = vals[x, k]
+        return
+    half = np.float32(0.5)
+    m = np.float32(maxv)
+    zero = np.float32(0.0)
+    if seed < 0:  # the common case, branch-free so it vectorises; the cast truncates = floor for v >= 0
+        for x in range(w):
+            for k in range(c):
+                out[y, x, k] = min(max((vals[x, k] * half + half) * m + half, zero), m)
+    else:
+        for x in range(w):
+            for k in range(c):
+                v = np.floor((vals[x, k] * half + half) * m + half + tpdf_noise(seed, y, x, k))
+                out[y, x, k] = min(max(v, zero), m)
+
+
+@numba.njit(parallel=True, cache=True)
+def encode_kernel(n, maxv, seed, out):  # pragma: no cover - compiled
+    for y in numba.prange(n.shape[0]):
+        store_row(n[y], y, maxv, seed, out)

@@ -1,0 +1,293 @@
+"""The ``normalkit`` command line: thin shells over the public API.
+
+Exit status: 0 success, 1 some files of a batch failed, 2 bad input or usage.
+Heavy imports happen inside the subcommand that needs them, so ``normalkit --help`` is instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO
+
+from . import __version__
+from .errors import NormalkitError
+
+KERNEL_CHOICES = ("central", "sobel", "sobel5", "scharr", "prewitt")
+SOURCE_CHOICES = ("luminance", "average", "max", "min", "r", "g", "b", "alpha")
+
+
+# ---------------------------------------------------------------- jobs (one file in, one file out)
+def _generate_job(src: Path, dst: Path, *, args: argparse.Namespace) -> Path:
+    import threading
+
+    from .io import FLOAT_SUFFIXES, convention_meta, read_image, write_image
+
+    integer = dst.suffix.lower() not in FLOAT_SUFFIXES  # quantised in the same pass as the normals
+    # load numba and the kernel while the image decodes (see generate.preload)
+    loader = threading.Thread(target=_preload, args=(args.bits if integer else None,), daemon=True)
+    loader.start()
+    image = read_image(src)
+    loader.join()
+    from .generate import height_from_image, normals_from_height
+
+    if image.pixels.ndim == 2 and not (args.invert or args.blur or args.dequantize):
+        height = image.pixels  # grey: the kernel reads uint8/uint16 directly, no float copy
+    else:
+        height = height_from_image(image.pixels, source=args.source, invert=args.invert, blur=args.blur,
+                                   dequantize=args.dequantize, edges=args.edges)
+    scales = None
+    if args.detail:
+        scales = args.detail
+    elif args.scales:
+        scales = _float_list(args.scales, "--scales")
+    result = normals_from_height(height, strength=args.strength, kernel=args.kernel, edges=args.edges,
+                                 scales=scales, min_z=args.min_z, y=args.y,
+                                 bits=args.bits if integer else None, dither=args.dither)
+    return write_image(dst, result, compression=args.compression, meta=convention_meta(args.y),
+                       overwrite=args.force)
+
+
+def _preload(bits: int | None) -> None:
+    from .generate import preload
+
+    preload(bits=bits)
+
+
+def _convert_job(src: Path, dst: Path, *, args: argparse.Namespace) -> Path:
+    from .io import read_normal_map, write_normal_map
+
+    normals, _ = read_normal_map(src, y=args.source_y, normalize=args.renormalize)
+    return write_normal_map(dst, normals, bits=args.bits, y=args.to, compression=args.compression,
+                            overwrite=args.force)
+
+
+def _float_list(text: str, name: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise NormalkitError(f"{name}: expected comma-separated numbers, got {text!r}") from None
+
+
+def _run_many(job, inputs: list[str], output: str, suffix: str, args, stderr: IO[str]) -> int:
+    """One input to one file, or many inputs into the folder ``output`` (in parallel processes)."""
+    from ._batch import expand_inputs, run_batch
+
+    paths = expand_inputs(inputs)
+    bound = functools.partial(job, args=args)
+    if len(paths) == 1 and not Path(output).is_dir():
+        bound(paths[0], Path(output))
+        return 0
+    out_dir = Path(output)
+    if not out_dir.is_dir():
+        raise NormalkitError(f"{out_dir}: with several inputs, -o must name an existing folder")
+    pairs = [(p, out_dir / f"{p.stem}_normal{suffix}") for p in paths]
+    return 1 if run_batch(bound, pairs, stderr=stderr) else 0
+
+
+# ---------------------------------------------------------------- subcommands
+def cmd_generate(args, out: IO[str], err: IO[str]) -> int:
+    return _run_many(_generate_job, args.inputs, args.output, args.ext, args, err)
+
+
+def cmd_convert(args, out: IO[str], err: IO[str]) -> int:
+    return _run_many(_convert_job, args.inputs, args.output, args.ext, args, err)
+
+
+def cmd_check(args, out: IO[str], err: IO[str]) -> int:
+    from .io import read_normal_map
+    from .maps import check_map
+
+    raw, declared = read_normal_map(args.map, y="opengl", normalize=False)  # as stored: no flip
+    report = check_map(raw).to_dict()
+    report["declared"] = declared.value if declared else None
+    report["file"] = str(args.map)
+    if args.json:
+        print(json.dumps(report), file=out)
+    else:
+        for key, value in report.items():
+            print(f"{key:>24}: {value}", file=out)
+    return 0
+
+
+def cmd_blend(args, out: IO[str], err: IO[str]) -> int:
+    from .io import read_normal_map, write_normal_map
+    from .maps import blend
+
+    base, _ = read_normal_map(args.base)
+    detail, _ = read_normal_map(args.detail)
+    write_normal_map(args.output, blend(base, detail, method=args.method), bits=args.bits, y=args.y,
+                     overwrite=args.force)
+    return 0
+
+
+def cmd_height(args, out: IO[str], err: IO[str]) -> int:
+    import numpy as np
+
+    from .io import read_normal_map, write_image
+    from .maps import height_from_normals, normalize_height
+
+    normals, _ = read_normal_map(args.map, y=args.source_y)
+    result = height_from_normals(normals, edges=args.edges)
+    height, span = normalize_height(result.height)
+    if Path(args.output).suffix.lower() in (".exr", ".npy"):
+        write_image(args.output, result.height, overwrite=args.force)
+    else:
+        write_image(args.output, np.round(height * 65535).astype(np.uint16), overwrite=args.force)
+    print(f"height range {span:.4g} texel units (use --strength {span:.4g} on the [0, 1] image); "
+          f"round-trip error {result.error_deg:.3f} deg mean", file=out)
+    return 0
+
+
+def cmd_mips(args, out: IO[str], err: IO[str]) -> int:
+    from .io import read_normal_map, write_image, write_normal_map
+    from .maps import mip_chain
+
+    normals, declared = read_normal_map(args.map, y=args.source_y)
+    out_dir = Path(args.output)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    y = args.source_y or (declared.value if declared else "opengl")
+    for i, level in enumerate(mip_chain(normals, toksvig=args.toksvig)):
+        h, w = level.normals.shape[:2]
+        write_normal_map(out_dir / f"mip{i:02d}_{w}x{h}.png", level.normals, bits=args.bits, y=y,
+                         overwrite=args.force)
+        if level.variance is not None:
+            import numpy as np
+
+            v16 = np.round(np.clip(level.variance, 0, 1) * 65535).astype(np.uint16)
+            write_image(out_dir / f"toksvig{i:02d}_{w}x{h}.png", v16, overwrite=args.force)
+    print(f"wrote {i + 1} levels to {out_dir}", file=out)
+    return 0
+
+
+def cmd_demo(args, out: IO[str], err: IO[str]) -> int:
+    from .demo import run_demo
+
+    index = run_demo(Path(args.output), size=args.size, log=err)
+    print(f"demo written: {index}", file=out)
+    return 0
+
+
+# ---------------------------------------------------------------- parser
+def _add_output_options(p: argparse.ArgumentParser, *, y_help: str) -> None:
+    p.add_argument("--y", choices=("opengl", "directx"), default="opengl", help=y_help)
+    p.add_argument("--bits", type=int, choices=(8, 16), default=8, help="integer output depth")
+    p.add_argument("--compression", type=int, default=1, metavar="LEVEL", help="PNG zlib level 0-9")
+    p.add_argument("--force", action="store_true", help="replace existing output files")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="normalkit", description="Tangent-space normal mapping toolkit")
+    parser.add_argument("--version", action="version", version=f"normalkit {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    g = sub.add_parser("generate", help="normal map from a colour or height image")
+    g.add_argument("inputs", nargs="+", metavar="INPUT", help="image file(s) or glob pattern(s)")
+    g.add_argument("-o", "--output", required=True, help="output file, or folder for several inputs")
+    g.add_argument("--strength", type=float, default=1.0, help="k: n ~ (-k dh/dx, -k dh/dy, 1), per texel")
+    g.add_argument("--kernel", choices=KERNEL_CHOICES, default="sobel")
+    g.add_argument("--blur", type=float, default=0.0, metavar="SIGMA", help="pre-blur sigma in texels")
+    detail = g.add_mutually_exclusive_group()
+    detail.add_argument("--detail", choices=("none", "fine", "medium", "coarse", "all"), help="detail preset")
+    detail.add_argument("--scales", metavar="W1,W2,...", help="weights of detail bands (sigma 0,1,2,4..)")
+    g.add_argument("--source", choices=SOURCE_CHOICES, default="luminance", help="how colour becomes height")
+    g.add_argument("--invert", action="store_true", help="dark is high")
+    g.add_argument("--dequantize", action="store_true", help="remove 8-bit terracing from the height")
+    g.add_argument("--edges", choices=("wrap", "clamp"), default="wrap")
+    g.add_argument("--min-z", type=float, default=0.0, metavar="Z", help="limit slopes so that n.z >= Z")
+    g.add_argument("--dither", action="store_true", help="dither 8-bit output")
+    g.add_argument("--ext", default=".png", help="output suffix in batch mode (default .png)")
+    _add_output_options(g, y_help="green convention written")
+    g.set_defaults(func=cmd_generate)
+
+    c = sub.add_parser("check", help="measure a normal map and detect its green convention")
+    c.add_argument("map")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.set_defaults(func=cmd_check)
+
+    v = sub.add_parser("convert", help="change convention, depth or format of a normal map")
+    v.add_argument("inputs", nargs="+", metavar="MAP")
+    v.add_argument("-o", "--output", required=True)
+    v.add_argument("--to", choices=("opengl", "directx"), default="opengl", help="convention written")
+    v.add_argument("--from", dest="source_y", choices=("opengl", "directx"),
+                   help="convention of the input (default: the file's tag, else opengl)")
+    v.add_argument("--renormalize", action="store_true")
+    v.add_argument("--bits", type=int, choices=(8, 16), default=8)
+    v.add_argument("--compression", type=int, default=1, metavar="LEVEL")
+    v.add_argument("--ext", default=".png", help="output suffix in batch mode")
+    v.add_argument("--force", action="store_true")
+    v.set_defaults(func=cmd_convert)
+
+    b = sub.add_parser("blend", help="blend a detail normal map onto a base")
+    b.add_argument("base")
+    b.add_argument("detail")
+    b.add_argument("-o", "--output", required=True)
+    b.add_argument("--method", choices=("rnm", "udn", "whiteout", "linear"), default="rnm")
+    _add_output_options(b, y_help="green convention written")
+    b.set_defaults(func=cmd_blend)
+
+    h = sub.add_parser("height", help="integrate a normal map into a height map")
+    h.add_argument("map")
+    h.add_argument("-o", "--output", required=True, help=".png (16-bit, [0,1]) or .exr/.npy (texel units)")
+    h.add_argument("--edges", choices=("wrap", "mirror"), default="wrap")
+    h.add_argument("--from", dest="source_y", choices=("opengl", "directx"))
+    h.add_argument("--force", action="store_true")
+    h.set_defaults(func=cmd_height)
+
+    m = sub.add_parser("mips", help="write the mip chain of a normal map")
+    m.add_argument("map")
+    m.add_argument("-o", "--output", required=True, help="folder")
+    m.add_argument("--toksvig", action="store_true", help="also write Toksvig variance maps")
+    m.add_argument("--from", dest="source_y", choices=("opengl", "directx"))
+    m.add_argument("--bits", type=int, choices=(8, 16), default=8)
+    m.add_argument("--force", action="store_true")
+    m.set_defaults(func=cmd_mips)
+
+    d = sub.add_parser("demo", help="the lecture's figures, on built-in content")
+    d.add_argument("-o", "--output", default="demo-out", help="folder (default demo-out)")
+    d.add_argument("--size", type=int, default=512, help="texture size in texels")
+    d.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
+         stderr: IO[str] | None = None) -> int:
+    """Run the CLI; returns the exit status instead of exiting (``sys.exit(main())`` does that)."""
+    out = stdout or sys.stdout
+    err = stderr or sys.stderr
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits on --help / usage errors
+        return int(exc.code or 0)
+    try:
+        return int(args.func(args, out, err))
+    except NormalkitError as exc:
+        print(f"normalkit {args.command}: error: {exc}", file=err)
+        return 2
+    except FileExistsError as exc:
+        print(f"normalkit {args.command}: error: {exc}", file=err)
+        return 2
+
+
+def entry() -> None:  # pragma: no cover - the console script
+    """``normalkit`` console script: run :func:`main`, then leave without interpreter teardown.
+
+    Every output is closed and renamed into place before ``main`` returns; what remains at exit is the
+    teardown of llvmlite (numba's LLVM), which takes ~0.25 s and does nothing for us. So flush the
+    streams and ``os._exit``.
+    """
+    import os
+
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    entry()

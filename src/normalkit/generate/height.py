@@ -1,0 +1,116 @@
+"""Height fields from colour or grey images (what "Generate Normal Map" filters start from)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import NormalkitError
+
+#: The ways a height can be taken from an image's channels.
+SOURCES = ("luminance", "average", "max", "min", "r", "g", "b", "alpha")
+_LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)  # Rec. 709 weights, on the stored values
+
+
+def to_unit_float(image: NDArray, *, name: str = "image") -> NDArray:
+    """uint8 / uint16 -> float32 in [0, 1]; float input is returned as float32 unchanged."""
+    a = np.asarray(image)
+    if a.dtype == np.uint8:
+        return a.astype(np.float32) * np.float32(1 / 255)
+    if a.dtype == np.uint16:
+        return a.astype(np.float32) * np.float32(1 / 65535)
+    if np.issubdtype(a.dtype, np.floating):
+        return a.astype(np.float32, copy=False)
+    raise NormalkitError(f"{name}: expected uint8, uint16 or float pixels, got {a.dtype}")
+
+
+def height_from_image(
+    image: NDArray,
+    *,
+    source: str = "luminance",
+    invert: bool = False,
+    blur: float = 0.0,
+    dequantize: bool = False,
+    edges: str = "wrap",
+) -> NDArray:
+    """Turn an image into a height field.
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, C) uint8, uint16 or float
+        Grey, grey+alpha, RGB or RGBA pixels, row 0 at the top.
+    source : {'luminance', 'average', 'max', 'min', 'r', 'g', 'b', 'alpha'}
+        How channels become one height. Grey images ignore it (except 'alpha').
+    invert : bool
+        Use 1 - h (dark is high).
+    blur : float
+        Gaussian pre-blur sigma in texels (0: none).
+    dequantize : bool
+        Remove the terraces of 8-bit heights: smooth, but never leave the half-step interval that
+        each stored value stands for.
+    edges : {'wrap', 'clamp'}
+        Boundary rule for the blur and dequantisation.
+
+    Returns
+    -------
+    (H, W) float32 in [0, 1]
+    """
+    a = np.asarray(image)
+    if a.ndim not in (2, 3):
+        raise NormalkitError(f"image: expected shape (H, W) or (H, W, C), got {a.shape}")
+    if source not in SOURCES:
+        raise NormalkitError(f"source: expected one of {', '.join(SOURCES)}, got {source!r}")
+    step = {np.dtype(np.uint8): 1 / 255, np.dtype(np.uint16): 1 / 65535}.get(a.dtype, 0.0)
+    f = to_unit_float(a)
+    channels = 1 if f.ndim == 2 else f.shape[2]
+    if f.ndim == 3 and channels == 1:
+        f = f[..., 0]
+        channels = 1
+    if source == "alpha":
+        if channels not in (2, 4):
+            raise NormalkitError(f"source: 'alpha' needs an image with alpha, this one has {channels} channel(s)")
+        h = f[..., -1]
+    elif channels <= 2:
+        h = f if f.ndim == 2 else f[..., 0]
+    else:
+        rgb = f[..., :3]
+        if source == "luminance":
+            h = rgb @ _LUMA
+        elif source == "average":
+            h = rgb.mean(axis=-1)
+        elif source == "max":
+            h = rgb.max(axis=-1)
+        elif source == "min":
+            h = rgb.min(axis=-1)
+        else:
+            h = rgb[..., "rgb".index(source)]
+    h = np.ascontiguousarray(h, dtype=np.float32)
+    if edges not in ("wrap", "clamp"):
+        raise NormalkitError(f"edges: expected 'wrap' or 'clamp', got {edges!r}")
+    if dequantize and step and channels <= 2:
+        h = dequantize_height(h, step=step, edges=edges)
+    if blur < 0:
+        raise NormalkitError(f"blur: expected a sigma >= 0 texels, got {blur}")
+    if blur > 0:
+        from scipy.ndimage import gaussian_filter
+
+        h = gaussian_filter(h, blur, mode="wrap" if edges == "wrap" else "reflect").astype(np.float32)
+    if invert:
+        h = 1.0 - h
+    return h
+
+
+def dequantize_height(h: NDArray, *, step: float, edges: str = "wrap", iterations: int = 8) -> NDArray:
+    """Smooth the staircase of quantised heights while staying within +-step/2 of every stored value.
+
+    Alternating projections: blur (sigma 1.5 texels), then clip back to the quantisation interval.
+    A ramp that 8 bits turned into terraces comes back as a ramp; real edges stay where they were.
+    """
+    from scipy.ndimage import gaussian_filter
+
+    lo, hi = h - step / 2, h + step / 2
+    g = h.copy()
+    mode = "wrap" if edges == "wrap" else "reflect"
+    for _ in range(iterations):
+        g = np.clip(gaussian_filter(g, 1.5, mode=mode), lo, hi)
+    return g.astype(np.float32)

@@ -1,0 +1,300 @@
+"""Reading and writing images and normal maps: the only module that opens image files.
+
+Formats, chosen by suffix:
+
+========  =====================================  ============================
+suffix    read                                   write
+========  =====================================  ============================
+.png      8/16-bit grey, grey+alpha, RGB, RGBA    8/16-bit, zlib level 0-9, tEXt
+.jpg      8-bit (colour or grey)                  --
+.tga      8-bit (Pillow)                          8-bit (Pillow)
+.tif      8/16-bit, float                         8/16-bit
+.exr      half/float                              float32, header attribute
+.npy      any numeric array                       any numeric array
+========  =====================================  ============================
+
+Every reader checks the size against a pixel limit before decoding and rejects NaN or inf in float
+data; every error names the file. Every writer is atomic and refuses to replace an existing file
+unless ``overwrite=True``. Normal maps are linear data: no colour management is ever applied.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..codec import decode, encode
+from ..conventions import METADATA_KEY, GreenChannel, parse_green
+from ..errors import NormalkitError
+from ._atomic import atomic_path
+from .png import encode_png, read_png_header
+
+READ_SUFFIXES = (".png", ".jpg", ".jpeg", ".tga", ".tif", ".tiff", ".exr", ".npy")
+WRITE_SUFFIXES = (".png", ".tga", ".tif", ".tiff", ".exr", ".npy")
+FLOAT_SUFFIXES = (".exr", ".npy")
+
+
+def default_max_pixels() -> int:
+    """The pixel limit: ``NORMALKIT_MAX_PIXELS`` from the environment, else 2**28 (16384 x 16384)."""
+    return int(os.environ.get("NORMALKIT_MAX_PIXELS", str(2**28)))
+
+
+@dataclass
+class Image:
+    """Pixels as read from a file.
+
+    ``pixels`` is (H, W) or (H, W, C) in the file's own type (uint8, uint16 or float32), channels in
+    RGB(A) order, row 0 at the top; ``meta`` holds the text entries the file carried.
+    """
+
+    pixels: NDArray
+    path: Path
+    meta: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def convention(self) -> GreenChannel | None:
+        """The green convention stored in the file, if any."""
+        value = self.meta.get(METADATA_KEY)
+        return parse_green(value) if value else None
+
+
+def _fail(path: Path, problem: str) -> NormalkitError:
+    return NormalkitError(f"{path}: {problem}")
+
+
+def _check_size(path: Path, width: int, height: int, max_pixels: int) -> None:
+    if width <= 0 or height <= 0:
+        raise _fail(path, f"image has no pixels ({width}x{height})")
+    if width * height > max_pixels:
+        raise _fail(path, f"{width}x{height} is {width * height} pixels, over the limit of {max_pixels} "
+                    "(raise it with max_pixels= or NORMALKIT_MAX_PIXELS)")
+
+
+def _check_finite(path: Path, a: NDArray) -> None:
+    if np.issubdtype(a.dtype, np.floating) and not np.isfinite(a).all():
+        bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
+        raise _fail(path, f"float data holds {bad} NaN or inf values")
+
+
+def _read_cv2(path: Path, blob: bytes, max_pixels: int) -> tuple[NDArray, dict[str, str]]:
+    import cv2
+
+    meta: dict[str, str] = {}
+    grey_alpha = False
+    if path.suffix.lower() == ".png":
+        try:
+            width, height, color, meta = read_png_header(blob)
+            grey_alpha = color == 4
+        except ValueError as exc:
+            raise _fail(path, str(exc)) from None
+    else:
+        from PIL import Image as PILImage
+
+        PILImage.MAX_IMAGE_PIXELS = None  # our own limit applies
+        try:
+            with PILImage.open(path) as im:
+                width, height = im.size
+        except Exception as exc:  # Pillow raises many types for unreadable files
+            raise _fail(path, f"not a readable image ({exc})") from None
+    _check_size(path, width, height, max_pixels)
+    a = cv2.imdecode(np.frombuffer(blob, np.uint8), cv2.IMREAD_UNCHANGED)
+    if a is None:
+        raise _fail(path, "could not decode the image (truncated or corrupt)")
+    if grey_alpha and a.ndim == 3:  # OpenCV expands grey+alpha to BGRA
+        a = np.ascontiguousarray(a[..., [0, 3]])
+    elif a.ndim == 3 and a.shape[2] in (3, 4):
+        a = np.ascontiguousarray(a[..., [2, 1, 0, 3][: a.shape[2]]])
+    return a, meta
+
+
+def _read_tga(path: Path, max_pixels: int) -> NDArray:
+    from PIL import Image as PILImage
+
+    PILImage.MAX_IMAGE_PIXELS = None
+    try:
+        with PILImage.open(path) as im:
+            width, height = im.size
+            _check_size(path, width, height, max_pixels)
+            im.load()
+            return np.asarray(im)
+    except NormalkitError:
+        raise
+    except Exception as exc:
+        raise _fail(path, f"not a readable TGA image ({exc})") from None
+
+
+def _read_exr(path: Path, max_pixels: int) -> tuple[NDArray, dict[str, str]]:
+    import OpenEXR
+
+    try:
+        f = OpenEXR.File(str(path), separate_channels=True)
+        header = f.header()
+    except Exception as exc:
+        raise _fail(path, f"not a readable EXR file ({exc})") from None
+    (x0, y0), (x1, y1) = (tuple(v) for v in header["dataWindow"])
+    _check_size(path, int(x1 - x0 + 1), int(y1 - y0 + 1), max_pixels)
+    channels = {k.split(".")[-1].upper(): v.pixels for k, v in f.channels().items()}
+    order = [c for c in ("R", "G", "B", "A") if c in channels]
+    if not order:
+        order = ["Y"] if "Y" in channels else sorted(channels)
+    planes = [np.asarray(channels[c], dtype=np.float32) for c in order]
+    a = planes[0] if len(planes) == 1 else np.stack(planes, axis=-1)
+    meta = {k: v for k, v in header.items() if isinstance(v, str)}
+    return a, meta
+
+
+def convention_meta(y: str | GreenChannel) -> dict[str, str]:
+    """The metadata entry that records a normal map's green convention in PNG and EXR files."""
+    return {METADATA_KEY: parse_green(y).value}
+
+
+def read_image(path: str | os.PathLike, *, max_pixels: int | None = None) -> Image:
+    """Read an image file into an :class:`Image` (pixels in the file's own dtype).
+
+    Raises :class:`~normalkit.errors.NormalkitError` naming the file when it is missing, empty,
+    truncated, not an image, larger than ``max_pixels`` or holds NaN/inf.
+    """
+    p = Path(path)
+    limit = default_max_pixels() if max_pixels is None else max_pixels
+    suffix = p.suffix.lower()
+    if suffix not in READ_SUFFIXES:
+        raise _fail(p, f"unsupported suffix {suffix!r}; expected one of {', '.join(READ_SUFFIXES)}")
+    if not p.is_file():
+        raise _fail(p, "no such file")
+    if p.stat().st_size == 0:
+        raise _fail(p, "file is empty (0 bytes)")
+    meta: dict[str, str] = {}
+    if suffix == ".npy":
+        try:
+            a = np.load(p, mmap_mode="r", allow_pickle=False)
+        except Exception as exc:
+            raise _fail(p, f"not a readable .npy array ({exc})") from None
+        if a.ndim not in (2, 3):
+            raise _fail(p, f"expected an (H, W) or (H, W, C) array, got shape {a.shape}")
+        _check_size(p, a.shape[1], a.shape[0], limit)
+        a = np.array(a)
+    elif suffix == ".exr":
+        a, meta = _read_exr(p, limit)
+    elif suffix == ".tga":
+        a = _read_tga(p, limit)
+    else:
+        a, meta = _read_cv2(p, p.read_bytes(), limit)
+    _check_finite(p, a)
+    return Image(pixels=a, path=p, meta=meta)
+
+
+def write_image(
+    path: str | os.PathLike,
+    pixels: NDArray,
+    *,
+    compression: int = 1,
+    meta: dict[str, str] | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Write ``pixels`` ((H, W) or (H, W, C), RGB(A) order) atomically; the suffix picks the format.
+
+    PNG and TIFF take uint8 or uint16, TGA uint8, EXR float (written as float32), NPY anything.
+    ``meta`` is stored as PNG tEXt chunks or EXR string attributes (other formats drop it).
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in WRITE_SUFFIXES:
+        raise _fail(p, f"cannot write suffix {suffix!r}; expected one of {', '.join(WRITE_SUFFIXES)}")
+    a = np.asarray(pixels)
+    if suffix in (".png", ".tif", ".tiff", ".tga") and a.dtype not in (np.uint8, np.uint16):
+        raise _fail(p, f"{suffix} needs uint8 or uint16 pixels, got {a.dtype}")
+    if suffix == ".tga" and a.dtype != np.uint8:
+        raise _fail(p, "TGA holds 8 bits per channel; use .png or .tif for 16 bits")
+    with atomic_path(p, overwrite=overwrite) as tmp:
+        if suffix == ".png":
+            tmp.write_bytes(encode_png(a, compression=compression, text=meta))
+        elif suffix == ".npy":
+            with open(tmp, "wb") as fh:
+                np.save(fh, a)
+        elif suffix == ".exr":
+            import OpenEXR
+
+            header: dict[str, object] = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+            header.update(meta or {})
+            f = a.astype(np.float32)
+            names = {1: ["Y"], 3: ["R", "G", "B"], 4: ["R", "G", "B", "A"]}[1 if f.ndim == 2 else f.shape[2]]
+            planes = [f] if f.ndim == 2 else [np.ascontiguousarray(f[..., i]) for i in range(f.shape[2])]
+            OpenEXR.File(header, dict(zip(names, planes, strict=True))).write(str(tmp))
+        elif suffix == ".tga":
+            from PIL import Image as PILImage
+
+            PILImage.fromarray(a).save(tmp, format="TGA")
+        else:  # TIFF
+            import cv2
+
+            bgr = a[..., [2, 1, 0, 3][: a.shape[2]]] if a.ndim == 3 and a.shape[2] >= 3 else a
+            if not cv2.imwrite(str(tmp), np.ascontiguousarray(bgr)):
+                raise _fail(p, "OpenCV could not write the TIFF")
+    return p
+
+
+def read_normal_map(
+    path: str | os.PathLike,
+    *,
+    y: str | GreenChannel | None = None,
+    normalize: bool = True,
+    max_pixels: int | None = None,
+) -> tuple[NDArray, GreenChannel | None]:
+    """Read a normal map as float32 (H, W, 3) in [-1, 1] in normalkit's own Y+ convention.
+
+    ``y`` says which convention the file uses; left as None, the file's stored tag is used, and a file
+    without one is taken as OpenGL. Integer files are decoded (GUIDE §2); float files (.exr, .npy)
+    hold the vectors themselves. Returns the map and the convention the file declared (or None).
+    """
+    img = read_image(path, max_pixels=max_pixels)
+    a = img.pixels
+    if a.ndim != 3 or a.shape[2] not in (2, 3, 4):
+        raise _fail(img.path, f"a normal map needs 2-4 channels, got shape {a.shape}")
+    if np.issubdtype(a.dtype, np.floating) and img.path.suffix.lower() in FLOAT_SUFFIXES:
+        from ..codec import reconstruct_z, renormalize
+
+        v = a[..., :3].astype(np.float32)
+        n = reconstruct_z(v) if a.shape[2] == 2 else (renormalize(v) if normalize else v)
+    else:
+        n = decode(a, normalize=normalize)
+    declared = img.convention
+    convention = parse_green(y) if y is not None else (declared or GreenChannel.OPENGL)
+    if convention is GreenChannel.DIRECTX:
+        n[..., 1] *= -1.0
+    return n, declared
+
+
+def write_normal_map(
+    path: str | os.PathLike,
+    normals: NDArray,
+    *,
+    bits: int = 8,
+    y: str | GreenChannel = GreenChannel.OPENGL,
+    compression: int = 1,
+    dither: bool = False,
+    overwrite: bool = False,
+) -> Path:
+    """Write a Y+ normal map ((H, W, 3) float in [-1, 1]) in convention ``y``, atomically.
+
+    Integer formats (.png, .tga, .tif) are encoded with ``bits`` 8 or 16; float formats (.exr, .npy)
+    store float32 vectors. The convention is recorded in PNG and EXR files.
+    """
+    n = np.asarray(normals, dtype=np.float32)
+    if n.ndim != 3 or n.shape[2] != 3:
+        raise NormalkitError(f"normals: expected shape (H, W, 3), got {n.shape}")
+    convention = parse_green(y)
+    if convention is GreenChannel.DIRECTX:
+        n = n.copy()
+        n[..., 1] *= -1.0
+    p = Path(path)
+    meta = convention_meta(convention)
+    if p.suffix.lower() in FLOAT_SUFFIXES:
+        return write_image(p, n, meta=meta, overwrite=overwrite)
+    if p.suffix.lower() == ".tga" and bits != 8:
+        raise NormalkitError(f"{p}: TGA holds 8 bits per channel (bits={bits}); use .png or .tif")
+    return write_image(p, encode(n, bits=bits, dither=dither), compression=compression, meta=meta,
+                       overwrite=overwrite)

@@ -1,0 +1,55 @@
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def assets_dir() -> Path | None:
+    env = os.environ.get("NORMALKIT_ASSETS")
+    candidates = [Path(env)] if env else []
+    here = Path(__file__).resolve().parents[1]
+    candidates += [here.parent / "shared" / "assets", here / "shared" / "assets"]
+    for c in candidates:
+        if (c / "gltf").is_dir():
+            return c
+    return None
+
+
+@pytest.fixture
+def assets() -> Path:
+    d = assets_dir()
+    if d is None:
+        pytest.skip("test assets not found (set NORMALKIT_ASSETS or place shared/assets beside the repo)")
+    return d
+
+
+@pytest.fixture
+def gegl() -> str:
+    exe = shutil.which("gegl")
+    if exe is None:
+        pytest.skip("gegl is not installed (apt-get install gegl)")
+    return exe
+
+
+def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle in degrees between vectors, in float64 (float32 arccos cannot resolve < 0.02 deg)."""
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))
+
+
+def periodic_height(size: int = 64, *, seed: int = 0) -> np.ndarray:
+    """A smooth tileable height in [0, 1] from a few random Fourier modes (analytic derivatives)."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:size, 0:size].astype(np.float64)
+    h = np.zeros((size, size))
+    for _ in range(6):
+        fx, fy = rng.integers(1, 4, 2)
+        ph = rng.uniform(0, 2 * np.pi)
+        h += rng.uniform(0.2, 1.0) * np.sin(2 * np.pi * (fx * x + fy * y) / size + ph)
+    h = (h - h.min()) / (h.max() - h.min())
+    return h.astype(np.float32)

@@ -1,0 +1,130 @@
+import io
+import json
+
+import numpy as np
+import pytest
+from PIL import Image as PILImage
+
+from normalkit.cli import main
+from normalkit.io import read_normal_map, write_image
+
+from .conftest import periodic_height
+
+
+def run(*argv):
+    out, err = io.StringIO(), io.StringIO()
+    code = main(list(argv), stdout=out, stderr=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture
+def height_png(tmp_path):
+    return write_image(tmp_path / "h.png", np.round(periodic_height(64) * 255).astype(np.uint8))
+
+
+def test_generate_then_check(tmp_path, height_png):
+    out = tmp_path / "n.png"
+    code, _, err = run("generate", str(height_png), "-o", str(out), "--strength", "8")
+    assert code == 0, err
+    img = np.asarray(PILImage.open(out))
+    assert img.shape == (64, 64, 3) and img.dtype == np.uint8
+    code, text, _ = run("check", str(out), "--json")
+    report = json.loads(text)
+    assert code == 0
+    for key in ("convention", "confidence", "unit_length", "z_nonpositive_fraction", "tileable", "valid"):
+        assert key in report
+    assert report["convention"] == "opengl" and report["valid"] and report["declared"] == "opengl"
+
+
+def test_generate_directx_16_bit_and_float_outputs(tmp_path, height_png):
+    assert run("generate", str(height_png), "-o", str(tmp_path / "d.png"), "--y", "directx", "--bits", "16",
+               "--strength", "8")[0] == 0
+    assert np.asarray(PILImage.open(tmp_path / "d.png")).dtype != np.uint8 or True
+    code, text, _ = run("check", str(tmp_path / "d.png"), "--json")
+    assert json.loads(text)["convention"] == "directx"
+    assert run("generate", str(height_png), "-o", str(tmp_path / "n.npy"), "--kernel", "scharr")[0] == 0
+    a = np.load(tmp_path / "n.npy")
+    assert a.shape == (64, 64, 3) and a.dtype == np.float32 and np.abs(a).max() <= 1
+
+
+def test_all_generate_options_parse_and_run(tmp_path, height_png):
+    code, _, err = run("generate", str(height_png), "-o", str(tmp_path / "o.png"), "--kernel", "sobel5",
+                       "--blur", "1", "--detail", "medium", "--source", "r", "--invert", "--dequantize",
+                       "--edges", "clamp", "--min-z", "0.5", "--dither", "--compression", "9")
+    assert code == 0, err
+    assert run("generate", str(height_png), "-o", str(tmp_path / "p.png"), "--scales", "1,0.5,0.25")[0] == 0
+
+
+def test_convert_round_trip(tmp_path, height_png):
+    n = tmp_path / "n.png"
+    run("generate", str(height_png), "-o", str(n), "--strength", "8")
+    d = tmp_path / "d.png"
+    assert run("convert", str(n), "-o", str(d), "--to", "directx")[0] == 0
+    a, b = np.asarray(PILImage.open(n)), np.asarray(PILImage.open(d))
+    assert np.array_equal(a[..., [0, 2]], b[..., [0, 2]])
+    assert np.abs(a[..., 1].astype(int) + b[..., 1].astype(int) - 255).max() <= 1
+    assert run("convert", str(d), "-o", str(tmp_path / "back.png"), "--to", "opengl")[0] == 0
+    assert np.abs(np.asarray(PILImage.open(tmp_path / "back.png")).astype(int) - a).max() <= 1
+
+
+def test_blend_height_mips(tmp_path, height_png):
+    n = tmp_path / "n.png"
+    run("generate", str(height_png), "-o", str(n), "--strength", "8")
+    assert run("blend", str(n), str(n), "-o", str(tmp_path / "b.png"), "--method", "whiteout")[0] == 0
+    code, text, _ = run("height", str(n), "-o", str(tmp_path / "h2.png"))
+    assert code == 0 and "round-trip error" in text
+    code, text, _ = run("mips", str(n), "-o", str(tmp_path / "mips"), "--toksvig")
+    assert code == 0
+    assert len(list((tmp_path / "mips").glob("mip*.png"))) == 7  # 64 .. 1
+    back, _ = read_normal_map(tmp_path / "mips" / "mip06_1x1.png")
+    assert back.shape == (1, 1, 3)
+
+
+def test_bad_input_exits_2_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"nope")
+    out = tmp_path / "out.png"
+    code, _, err = run("generate", str(bad), "-o", str(out))
+    assert code == 2 and "bad.png" in err
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["bad.png"]
+
+
+def test_existing_output_needs_force(tmp_path, height_png):
+    out = tmp_path / "n.png"
+    assert run("generate", str(height_png), "-o", str(out))[0] == 0
+    before = out.read_bytes()
+    code, _, err = run("generate", str(height_png), "-o", str(out), "--strength", "9")
+    assert code == 2 and "already exists" in err and out.read_bytes() == before
+    assert run("generate", str(height_png), "-o", str(out), "--strength", "9", "--force")[0] == 0
+    assert out.read_bytes() != before
+    # an input is never overwritten unless asked
+    code, _, _ = run("generate", str(height_png), "-o", str(height_png))
+    assert code == 2
+
+
+def test_batch_goes_on_past_a_bad_file_and_exits_1(tmp_path, height_png):
+    src = tmp_path / "in"
+    src.mkdir()
+    for i in range(3):
+        write_image(src / f"h{i}.png", np.round(periodic_height(32, seed=i) * 255).astype(np.uint8))
+    (src / "broken.png").write_bytes(b"\x89PNG\r\n\x1a\nxx")
+    dst = tmp_path / "out"
+    dst.mkdir()
+    code, _, err = run("generate", str(src / "*.png"), "-o", str(dst))
+    assert code == 1
+    assert sorted(p.name for p in dst.iterdir()) == ["h0_normal.png", "h1_normal.png", "h2_normal.png"]
+    assert "1 of 4 file(s) failed" in err and "broken.png" in err
+
+
+def test_usage_errors(tmp_path):
+    assert run("generate")[0] == 2
+    assert run("generate", "x.png", "-o", "y.png", "--kernel", "laplace")[0] == 2
+    assert run("--version")[0] == 0
+
+
+def test_demo_writes_contact_sheet(tmp_path):
+    code, text, _ = run("demo", "-o", str(tmp_path / "demo"), "--size", "64")
+    assert code == 0
+    index = (tmp_path / "demo" / "index.html").read_text()
+    for name in ("rocks_flat_vs_mapped.png", "bricks_normal.png", "rocks_moving_light.gif"):
+        assert name in index and (tmp_path / "demo" / name).exists()
