@@ -3,26 +3,33 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-# Debian packages: EGL/Mesa for headless OpenGL, GEGL as a peer in tests, node for the glTF validator
-DEB_PACKAGES := libegl1 libgl1-mesa-dri libgles2 gegl nodejs npm
+# Debian packages, each installed only when what it provides is missing:
+#   EGL + Mesa (headless OpenGL), GEGL (a peer in tests), node + npm (the Khronos glTF validator in tests)
+NEED_EGL  := $(shell ls /usr/lib/*/libEGL.so.1 /usr/lib/*/libEGL_mesa.so.0 >/dev/null 2>&1 || echo libegl1 libegl-mesa0 libgl1-mesa-dri)
+NEED_GEGL := $(shell command -v gegl >/dev/null || echo gegl)
+NEED_NODE := $(shell command -v node >/dev/null && command -v npm >/dev/null || echo nodejs npm)
+NEED_VENV := $(shell $(PYTHON) -c 'import ensurepip' 2>/dev/null || echo python3-venv)
+DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV))
 
 .PHONY: demo test lint typecheck unit bench sysdeps clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml | sysdeps
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "normalkit needs Python 3.10+"'
-	@$(PYTHON) -m venv $(VENV) || { $(MAKE) sysdeps && $(PYTHON) -m venv $(VENV); }
+	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[all,dev]'
 	@touch $(STAMP)
 
-# Installs what is missing, where we may (root with apt-get); otherwise says what to install.
+# Installs what is missing, where we may (root with apt-get). A failure is reported, not fatal:
+# the tests that need a missing tool skip and say why.
 sysdeps:
-	@missing=$$(for p in $(DEB_PACKAGES) python3-venv; do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
-	if [ -z "$$missing" ]; then exit 0; fi; \
-	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
-		echo "installing Debian packages: $$missing"; \
-		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
-	else echo "note: not installed (tests that need them will skip): $$missing"; fi
+	@if [ -n "$(DEB_MISSING)" ]; then \
+		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+			echo "installing Debian packages: $(DEB_MISSING)"; \
+			(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(DEB_MISSING) >/dev/null) \
+				|| echo "warning: could not install $(DEB_MISSING); tests that need them will skip"; \
+		else echo "note: not installed (tests that need them will skip): $(DEB_MISSING)"; fi; \
+	fi
 
 demo: sysdeps $(STAMP)
 	$(BIN)/normalkit demo -o demo-out
