@@ -53,3 +53,35 @@ def periodic_height(size: int = 64, *, seed: int = 0) -> np.ndarray:
         h += rng.uniform(0.2, 1.0) * np.sin(2 * np.pi * (fx * x + fy * y) / size + ph)
     h = (h - h.min()) / (h.max() - h.min())
     return h.astype(np.float32)
+
+
+def node_tool(package: str) -> Path | None:
+    """node_modules folder holding ``package`` (installed by `make` into .venv/npm), or None."""
+    import sys
+
+    if shutil.which("node") is None:
+        return None
+    for base in (Path(sys.prefix) / "npm" / "node_modules", Path(__file__).resolve().parents[1] / ".venv" / "npm" /
+                 "node_modules"):
+        if (base / package).is_dir():
+            return base
+    return None
+
+
+@pytest.fixture
+def gltf_validator():
+    """A function validate(path) -> report dict, using the Khronos glTF validator through node."""
+    import json
+    import subprocess
+
+    base = node_tool("gltf-validator")
+    if base is None:
+        pytest.skip("node or the npm package gltf-validator is missing (make installs it into .venv/npm)")
+    script = Path(__file__).parent / "tools" / "validate_gltf.js"
+
+    def validate(path):
+        out = subprocess.run(["node", str(script), str(path)], capture_output=True, text=True, check=True,
+                             env={**os.environ, "NODE_PATH": str(base)}, timeout=120)
+        return json.loads(out.stdout)
+
+    return validate

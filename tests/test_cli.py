@@ -128,3 +128,36 @@ def test_demo_writes_contact_sheet(tmp_path):
     index = (tmp_path / "demo" / "index.html").read_text()
     for name in ("rocks_flat_vs_mapped.png", "bricks_normal.png", "rocks_moving_light.gif"):
         assert name in index and (tmp_path / "demo" / name).exists()
+
+
+def test_tangents_and_info(tmp_path, assets):
+    out = tmp_path / "t.glb"
+    code, text, err = run("tangents", str(assets / "gltf" / "NormalTangentTest.glb"), "-o", str(out), "--json")
+    assert code == 0, err
+    report = json.loads(text)
+    for key in ("vertices_in", "vertices_out", "triangles", "degenerate_triangles", "negative_w_corners", "seconds"):
+        assert key in report
+    assert report["triangles"] == 7774
+    code, text, _ = run("info", str(out), "--json")
+    info = json.loads(text)
+    assert code == 0 and info["primitives"][0]["has_tangents"] and "TANGENT" in info["primitives"][0]["attributes"]
+    assert info["materials"][0]["normal_map"]["scale"] == 1.0
+    code, text, _ = run("info", str(assets / "gltf" / "GlamVelvetSofa.glb"))
+    assert code == 0 and "scale 0.75" in text
+
+
+def test_tangents_bad_input_writes_nothing(tmp_path):
+    obj = tmp_path / "nouv.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    code, _, err = run("tangents", str(obj), "-o", str(tmp_path / "o.glb"))
+    assert code == 2 and "tangents need texture coordinates" in err
+    assert not (tmp_path / "o.glb").exists()
+    code, _, err = run("tangents", str(tmp_path / "missing.glb"), "-o", str(tmp_path / "o.glb"))
+    assert code == 2 and "no such file" in err
+
+
+def test_tangents_from_obj_with_missing_normals_says_so(tmp_path):
+    obj = tmp_path / "n.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n")
+    code, text, err = run("tangents", str(obj), "-o", str(tmp_path / "n.gltf"), "--method", "lengyel")
+    assert code == 0 and "normals were missing" in err

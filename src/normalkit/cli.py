@@ -164,6 +164,80 @@ def cmd_mips(args, out: IO[str], err: IO[str]) -> int:
     return 0
 
 
+def cmd_tangents(args, out: IO[str], err: IO[str]) -> int:
+    import time
+
+    from .io import load_scene, write_gltf
+    from .tangents import compute_tangents
+
+    t0 = time.perf_counter()
+    scene = load_scene(args.mesh)
+    done = {}
+    totals = {"vertices_in": 0, "vertices_out": 0, "triangles": 0, "degenerate_triangles": 0,
+              "negative_w_corners": 0}
+    notes: list[str] = []
+    for inst in scene.instances:  # each source primitive once, even if several nodes place it
+        key = inst.source if inst.source != (-1, -1) else id(inst.mesh)
+        if key not in done:
+            done[key], report = compute_tangents(inst.mesh, method=args.method)
+            for k in totals:
+                totals[k] += getattr(report, k)
+            notes += [f"{inst.mesh.name}: {n}" for n in report.notes]
+        inst.mesh = done[key]
+    write_gltf(args.output, scene, overwrite=args.force)
+    summary = {"method": args.method, **totals, "primitives": len(done), "seconds": round(time.perf_counter() - t0, 3),
+               "notes": notes, "output": str(args.output)}
+    if args.json:
+        print(json.dumps(summary), file=out)
+    else:
+        for n in notes:
+            print(f"note: {n}", file=err)
+        print(f"{args.output}: {totals['triangles']} triangles, {totals['vertices_in']} -> {totals['vertices_out']} "
+              f"vertices, {totals['negative_w_corners']} corners with w = -1, {totals['degenerate_triangles']} "
+              f"degenerate triangles ({args.method}, {summary['seconds']} s)", file=out)
+    return 0
+
+
+def cmd_info(args, out: IO[str], err: IO[str]) -> int:
+    import numpy as np
+
+    from .io import load_scene
+
+    scene = load_scene(args.mesh)
+    prims = []
+    for inst in scene.instances:
+        m = inst.mesh
+        attrs = ["POSITION"] + (["NORMAL"] if m.normals is not None else []) + \
+            [f"TEXCOORD_{i}" for i in range(len(m.uvs))] + (["TANGENT"] if m.tangents is not None else [])
+        prims.append({"name": m.name, "source": list(inst.source), "vertices": len(m.positions),
+                      "triangles": len(m.faces), "attributes": attrs, "material": m.material,
+                      "has_tangents": m.tangents is not None})
+    mats = [{"name": mt.name, "double_sided": mt.double_sided,
+             "normal_map": None if mt.normal_texture is None else {
+                 "image": mt.normal_texture.image, "scale": mt.normal_texture.scale,
+                 "texcoord": mt.normal_texture.texcoord, "uv_scale": list(mt.normal_texture.uv_scale),
+                 "uv_offset": list(mt.normal_texture.offset), "uv_rotation": mt.normal_texture.rotation},
+             "base_color_texture": None if mt.base_color_texture is None else mt.base_color_texture.image}
+            for mt in scene.materials]
+    lo, hi = scene.bounds()
+    info = {"file": str(args.mesh), "primitives": prims, "materials": mats, "images": len(scene.images),
+            "bounding_box": {"min": lo.tolist(), "max": hi.tolist()}}
+    if args.json:
+        print(json.dumps(info), file=out)
+        return 0
+    print(f"{args.mesh}: {len(prims)} primitive(s), {len(mats)} material(s), {len(scene.images)} image(s)", file=out)
+    for p in prims:
+        print(f"  {p['name']}: {p['vertices']} vertices, {p['triangles']} triangles, {', '.join(p['attributes'])}, "
+              f"material {p['material']}", file=out)
+    for i, mt in enumerate(mats):
+        nm = mt["normal_map"]
+        print(f"  material {i} {mt['name']!r}: " + ("no normal map" if nm is None else
+              f"normal map image {nm['image']} scale {nm['scale']} uv set {nm['texcoord']}") +
+              (", double-sided" if mt["double_sided"] else ""), file=out)
+    print(f"  bounding box {np.round(lo, 4).tolist()} .. {np.round(hi, 4).tolist()}", file=out)
+    return 0
+
+
 def cmd_demo(args, out: IO[str], err: IO[str]) -> int:
     from .demo import run_demo
 
@@ -246,6 +320,19 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--bits", type=int, choices=(8, 16), default=8)
     m.add_argument("--force", action="store_true")
     m.set_defaults(func=cmd_mips)
+
+    t = sub.add_parser("tangents", help="compute tangents and write glTF with TANGENT")
+    t.add_argument("mesh", metavar="MESH", help=".gltf, .glb, .obj or .ply")
+    t.add_argument("-o", "--output", required=True, metavar="OUT", help=".glb or .gltf")
+    t.add_argument("--method", choices=("mikktspace", "lengyel"), default="mikktspace")
+    t.add_argument("--json", action="store_true", help="print one JSON object")
+    t.add_argument("--force", action="store_true")
+    t.set_defaults(func=cmd_tangents)
+
+    i = sub.add_parser("info", help="what a mesh file holds")
+    i.add_argument("mesh", metavar="MESH")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=cmd_info)
 
     d = sub.add_parser("demo", help="the lecture's figures, on built-in content")
     d.add_argument("-o", "--output", default="demo-out", help="folder (default demo-out)")

@@ -1,0 +1,90 @@
+"""Scenes: meshes placed by world matrices, with materials and images (plain data, no GL, no files)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .mesh import Mesh
+
+
+@dataclass
+class TextureRef:
+    """A material's use of an image: which image, which UV set, and glTF's extras on top."""
+
+    image: int  #: index into Scene.images
+    texcoord: int = 0
+    scale: float = 1.0  #: normalTexture.scale (multiplies the map's x and y)
+    offset: tuple[float, float] = (0.0, 0.0)  #: KHR_texture_transform
+    rotation: float = 0.0
+    uv_scale: tuple[float, float] = (1.0, 1.0)
+
+    def uv_matrix(self) -> NDArray:
+        """3x3 matrix taking (u, v, 1) to the transformed UV (KHR_texture_transform: T * R * S)."""
+        c, s = np.cos(self.rotation), np.sin(self.rotation)
+        t = np.array([[1, 0, self.offset[0]], [0, 1, self.offset[1]], [0, 0, 1]])
+        r = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+        sc = np.diag([self.uv_scale[0], self.uv_scale[1], 1.0])
+        return t @ r @ sc
+
+
+@dataclass
+class Material:
+    name: str = ""
+    base_color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  #: linear RGBA factor
+    base_color_texture: TextureRef | None = None
+    normal_texture: TextureRef | None = None
+    metallic: float = 0.0
+    roughness: float = 0.5
+    double_sided: bool = False
+
+
+@dataclass
+class ImageData:
+    """An image as stored in the asset: encoded bytes and their MIME type."""
+
+    data: bytes
+    mime_type: str
+    name: str = ""
+
+
+@dataclass
+class Instance:
+    """One mesh placed in the world."""
+
+    mesh: Mesh
+    world: NDArray  #: (4, 4) float64, column vectors: p_world = world @ (p, 1)
+    source: tuple[int, int] = (-1, -1)  #: (glTF mesh, primitive) it came from, or (-1, -1)
+
+
+@dataclass
+class Scene:
+    instances: list[Instance] = field(default_factory=list)
+    materials: list[Material] = field(default_factory=list)
+    images: list[ImageData] = field(default_factory=list)
+    document: Any = None  #: the pygltflib.GLTF2 this came from, kept so a rewrite keeps everything else
+    path: str = ""
+
+    def unique_meshes(self) -> dict[tuple[int, int], Mesh]:
+        """Each source primitive once (several nodes may place the same one)."""
+        out: dict[tuple[int, int], Mesh] = {}
+        for inst in self.instances:
+            out.setdefault(inst.source, inst.mesh)
+        return out
+
+    def bounds(self) -> NDArray:
+        """(2, 3) world-space bounding box of all instances."""
+        corners = []
+        for inst in self.instances:
+            if len(inst.mesh.positions) == 0:
+                continue
+            lo, hi = inst.mesh.bounds()
+            box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            corners.append(box @ inst.world[:3, :3].T + inst.world[:3, 3])
+        if not corners:
+            return np.zeros((2, 3))
+        allc = np.concatenate(corners)
+        return np.stack([allc.min(0), allc.max(0)])
