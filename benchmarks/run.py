@@ -97,7 +97,45 @@ def _peak_rss_mb(cmd: list[str]) -> float:
     return int(out.stdout) / 1024  # ru_maxrss is in KiB on Linux
 
 
-BENCHES = {"generate": bench_generate, "cli": bench_cli}
+def bench_tangents(size: int, repeat: int, mikktspace_dir: Path | None = None) -> None:
+    """1M-triangle UV sphere: Lengyel and MikkTSpace, beside the reference mikktspace.c (if its source
+    folder is given: --mikktspace-dir) and Blender's calc_tangents (if blender is on PATH)."""
+    from normalkit.mesh import uv_sphere
+    from normalkit.tangents import compute_tangents, lengyel_tangents, mikktspace_indexed
+
+    m = uv_sphere(500, 1000)
+    uv = m.uvs[0].copy()
+    uv[:, 1] = 1 - uv[:, 1]
+    n = len(m.faces)
+    lengyel = median_time(lambda: lengyel_tangents(m.positions, m.normals, m.uvs[0], m.faces), repeat)
+    mikk = median_time(lambda: mikktspace_indexed(m.positions, m.normals, uv, m.faces), repeat)
+    whole = median_time(lambda: compute_tangents(m), max(3, repeat // 2))
+    print(f"tangents, UV sphere of {n} triangles:")
+    print(f"    lengyel_tangents                           {lengyel:8.3f} s")
+    print(f"    mikktspace_indexed (corner tangents)       {mikk:8.3f} s")
+    print(f"    compute_tangents (MikkTSpace + weld)       {whole:8.3f} s")
+    if mikktspace_dir is not None:
+        ref = _reference_mikktspace_seconds(m, uv, mikktspace_dir)
+        report("    mikktspace_indexed vs reference C", mikk, "mikktspace.c -O2, 1 thread (same run)", ref)
+    if shutil.which("blender"):
+        print("    (blender found: run benchmarks/blender_tangents.py for calc_tangents on the same mesh)")
+
+
+def _reference_mikktspace_seconds(m, uv: np.ndarray, src: Path) -> float:
+    """Time genTangSpaceDefault alone, compiled from the reference source with our test driver."""
+    driver = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "mikktspace" / "driver.c"
+    with tempfile.TemporaryDirectory() as d:
+        exe = Path(d) / "ref"
+        subprocess.run(["cc", "-O2", "-DTIME_IT", "-o", str(exe), str(driver), str(src / "mikktspace.c"),
+                        f"-I{src}", "-lm"], check=True)
+        f = m.faces.reshape(-1)
+        blob = (np.array([len(m.faces)], np.int32).tobytes() + np.full(len(m.faces), 3, np.int32).tobytes()
+                + m.positions[f].tobytes() + m.normals[f].tobytes() + uv[f].astype(np.float32).tobytes())
+        out = subprocess.run([str(exe)], input=blob, capture_output=True, check=True)
+        return float(out.stderr.decode().split("seconds=")[1].split()[0])
+
+
+BENCHES = {"generate": bench_generate, "cli": bench_cli, "tangents": bench_tangents}
 
 
 def main() -> int:
@@ -105,9 +143,13 @@ def main() -> int:
     ap.add_argument("--size", type=int, default=4096)
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ",".join(BENCHES))
+    ap.add_argument("--mikktspace-dir", type=Path, help="folder with the reference mikktspace.c/.h")
     args = ap.parse_args()
     for name in args.only.split(","):
-        BENCHES[name.strip()](args.size, args.repeat)
+        if name.strip() == "tangents":
+            bench_tangents(args.size, args.repeat, args.mikktspace_dir)
+        else:
+            BENCHES[name.strip()](args.size, args.repeat)
     return 0
 
 
