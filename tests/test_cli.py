@@ -123,11 +123,52 @@ def test_usage_errors(tmp_path):
 
 
 def test_demo_writes_contact_sheet(tmp_path):
-    code, text, _ = run("demo", "-o", str(tmp_path / "demo"), "--size", "64")
-    assert code == 0
+    pytest.importorskip("moderngl")
+    code, text, err = run("demo", "-o", str(tmp_path / "demo"), "--size", "64")
+    assert code == 0, err
     index = (tmp_path / "demo" / "index.html").read_text()
-    for name in ("rocks_flat_vs_mapped.png", "bricks_normal.png", "rocks_moving_light.gif"):
-        assert name in index and (tmp_path / "demo" / name).exists()
+    for name in ("sphere_flat_vs_mapped.png", "wall_map_vs_geometry.png", "wall_three_times_longer.png",
+                 "cube_world_vs_tangent.png", "tbn_debug.png", "sphere_moving_light.gif", "bricks_normal.png"):
+        assert name in index and (tmp_path / "demo" / name).stat().st_size > 1000
+    assert "triangles" in index
+
+
+def test_render_png_and_aov(tmp_path):
+    pytest.importorskip("moderngl")
+    png = tmp_path / "r.png"
+    code, _, err = run("render", "cube", "-o", str(png), "--size", "64x48", "--light", "dir:1,0.3,0.2",
+                       "--light", "point:2,2,2:3", "--shading", "world-space", "--samples", "2")
+    assert code == 0, err
+    assert np.asarray(PILImage.open(png)).shape == (48, 64, 4)
+    npy = tmp_path / "n.npy"
+    code, _, err = run("render", "brick-wall", "-o", str(npy), "--size", "40x40", "--aov", "normal",
+                       "--camera", "0,0,3:0,0,0", "--ortho", "1.5")
+    assert code == 0, err
+    a = np.load(npy)
+    assert a.shape == (40, 40, 3) and a.dtype == np.float32
+    assert np.isnan(a[0, 0]).all() and np.allclose(np.linalg.norm(a[20, 20]), 1, atol=1e-5)  # NaN: nothing drawn
+
+
+def test_render_mesh_file_computes_missing_tangents(tmp_path, assets, height_png):
+    pytest.importorskip("moderngl")
+    nmap = tmp_path / "n.png"
+    run("generate", str(height_png), "-o", str(nmap), "--strength", "8")
+    out = tmp_path / "render.png"
+    code, _, err = run("render", str(assets / "gltf" / "NormalTangentTest.glb"), "-o", str(out), "--size", "48x48",
+                       "--normal-map", str(nmap), "--albedo", str(height_png), "--uv-scale", "2", "--fov", "30")
+    assert code == 0, err
+    assert "computed MikkTSpace tangents" in err and out.exists()
+
+
+def test_render_bad_arguments(tmp_path):
+    for argv, word in ((["cube", "-o", str(tmp_path / "x.png"), "--aov", "normal"], ".npy or .exr"),
+                       (["cube", "-o", str(tmp_path / "x.png"), "--size", "big"], "--size"),
+                       (["cube", "-o", str(tmp_path / "x.png"), "--light", "sun:1,2"], "--light"),
+                       (["cube", "-o", str(tmp_path / "x.png"), "--camera", "1,2:3"], "--camera"),
+                       (["teapot", "-o", str(tmp_path / "x.png")], "unsupported mesh suffix|teapot")):
+        code, _, err = run("render", *argv)
+        assert code == 2 and any(w in err for w in word.split("|")), (argv, err)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_tangents_and_info(tmp_path, assets):

@@ -238,6 +238,135 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
     return 0
 
 
+def _parse_light(text: str):
+    from .render import Light
+
+    kind, _, rest = text.partition(":")
+    parts = rest.split(":")
+    try:
+        xyz = tuple(float(v) for v in parts[0].split(","))
+        intensity = float(parts[1]) if len(parts) > 1 else 1.0
+    except ValueError:
+        raise NormalkitError(f"--light: expected dir:X,Y,Z or point:X,Y,Z[:INTENSITY], got {text!r}") from None
+    if kind not in ("dir", "point") or len(xyz) != 3:
+        raise NormalkitError(f"--light: expected dir:X,Y,Z or point:X,Y,Z[:INTENSITY], got {text!r}")
+    return Light(kind="directional" if kind == "dir" else "point", vector=xyz, intensity=intensity)
+
+
+def _parse_camera(text: str):
+    from .render import Camera
+
+    try:
+        eye, target = (tuple(float(v) for v in part.split(",")) for part in text.split(":"))
+    except ValueError:
+        raise NormalkitError(f"--camera: expected EX,EY,EZ:TX,TY,TZ, got {text!r}") from None
+    if len(eye) != 3 or len(target) != 3:
+        raise NormalkitError(f"--camera: expected EX,EY,EZ:TX,TY,TZ, got {text!r}")
+    return Camera(eye=eye, target=target)
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise NormalkitError(f"--size: expected WIDTHxHEIGHT, got {text!r}") from None
+    return w, h
+
+
+def load_render_scene(name: str, *, uv_scale: float = 1.0, log: IO[str] | None = None):
+    """A built-in scene by name, or a mesh file with tangents computed where missing (and said so)."""
+    from . import scenes
+
+    if name in scenes.BUILTIN:
+        return scenes.builtin(name, uv_scale=uv_scale), scenes.CAMERAS.get(name)
+    from .io import load_scene
+    from .tangents import compute_tangents
+
+    scene = load_scene(name)
+    done: dict = {}
+    for inst in scene.instances:
+        if inst.mesh.tangents is None and inst.mesh.uvs:
+            key = inst.source if inst.source != (-1, -1) else id(inst.mesh)
+            if key not in done:
+                done[key], report = compute_tangents(inst.mesh)
+                if log is not None:
+                    print(f"note: {inst.mesh.name}: no tangents in the file, computed MikkTSpace tangents", file=log)
+                    for n in report.notes:
+                        print(f"note: {inst.mesh.name}: {n}", file=log)
+            inst.mesh = done[key]
+        elif inst.mesh.normals is None:
+            from .mesh import vertex_normals
+
+            inst.mesh = inst.mesh.with_(normals=vertex_normals(inst.mesh.positions, inst.mesh.faces))
+            if log is not None:
+                print(f"note: {inst.mesh.name}: no normals in the file, computed them", file=log)
+    return scene, None
+
+
+def cmd_render(args, out: IO[str], err: IO[str]) -> int:
+    import numpy as np
+
+    from .io import FLOAT_SUFFIXES, read_image, read_normal_map, write_image
+    from .render import Camera, Renderer, RenderSettings
+    from .scene import ImageData, Material, TextureRef
+
+    suffix = Path(args.output).suffix.lower()
+    if args.aov and suffix not in FLOAT_SUFFIXES:
+        raise NormalkitError(f"{args.output}: an AOV is float data; write it as .npy or .exr")
+    from .io._atomic import check_writable
+
+    check_writable(args.output, overwrite=args.force)  # fail before the (slow) render
+    scene, cam = load_render_scene(args.scene, uv_scale=args.uv_scale if args.scene != "brick-wall" else 1.0,
+                                   log=err)
+    if args.scene == "brick-wall" and args.uv_scale != 1.0:
+        from . import scenes
+
+        scene = scenes.brick_wall(uv_scale=args.uv_scale)
+    elif args.uv_scale != 1.0:
+        for mat in scene.materials:
+            for ref in (mat.normal_texture, mat.base_color_texture):
+                if ref is not None:
+                    ref.uv_scale = (ref.uv_scale[0] * args.uv_scale, ref.uv_scale[1] * args.uv_scale)
+    if args.normal_map:
+        n, _ = read_normal_map(args.normal_map)
+        scene.images.append(ImageData(b"", "image/png", Path(args.normal_map).name, (n + 1) * np.float32(0.5)))
+        if not scene.materials:
+            scene.materials.append(Material())
+        for inst in scene.instances:
+            if inst.mesh.material is None:
+                inst.mesh = inst.mesh.with_(material=0)
+        for mat in scene.materials:
+            keep = mat.normal_texture or TextureRef(0)
+            mat.normal_texture = TextureRef(len(scene.images) - 1, texcoord=keep.texcoord, uv_scale=keep.uv_scale,
+                                            offset=keep.offset, rotation=keep.rotation)
+    if args.albedo:
+        scene.images.append(ImageData(b"", "image/png", Path(args.albedo).name, read_image(args.albedo).pixels))
+        for mat in scene.materials:
+            keep = mat.base_color_texture or mat.normal_texture or TextureRef(0)
+            mat.base_color_texture = TextureRef(len(scene.images) - 1, uv_scale=keep.uv_scale)
+    camera = _parse_camera(args.camera) if args.camera else (Camera(eye=cam[0], target=cam[1]) if cam else None)
+    if camera is None:
+        from .render import frame_bounds
+
+        camera = frame_bounds(*scene.bounds(), elevation=15.0)
+    if args.ortho is not None:
+        camera.ortho = args.ortho
+    if args.fov is not None:
+        camera.fov = args.fov
+    settings = RenderSettings(size=_parse_size(args.size), camera=camera, shading=args.shading, frame=args.frame,
+                              aov=args.aov, samples=args.samples)
+    if args.light:
+        settings.lights = [_parse_light(t) for t in args.light]
+    result = Renderer().render(scene, settings)
+    if args.aov:
+        data = np.where(result.mask[..., None], result.pixels[..., :3], np.nan).astype(np.float32)
+        write_image(args.output, data, overwrite=args.force)
+    else:
+        write_image(args.output, result.pixels, compression=6, overwrite=args.force)
+    print(f"wrote {args.output} ({settings.size[0]}x{settings.size[1]}, {args.aov or args.shading})", file=out)
+    return 0
+
+
 def cmd_demo(args, out: IO[str], err: IO[str]) -> int:
     from .demo import run_demo
 
@@ -333,6 +462,29 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("mesh", metavar="MESH")
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=cmd_info)
+
+    r = sub.add_parser("render", help="render a mesh file or a built-in scene with per-pixel normals")
+    r.add_argument("scene", metavar="SCENE", help="a .gltf/.glb/.obj/.ply file, or rocks-sphere, brick-wall, "
+                   "brick-wall-geometry, cube")
+    r.add_argument("-o", "--output", required=True, help=".png (colour) or .npy/.exr (an AOV, float)")
+    r.add_argument("--size", default="960x540", metavar="WxH")
+    r.add_argument("--normal-map", metavar="MAP", help="use this normal map on every material")
+    r.add_argument("--albedo", metavar="TEX", help="use this base-colour texture on every material")
+    r.add_argument("--uv-scale", type=float, default=1.0, metavar="S",
+                   help="repeat the textures S times (brick-wall: a wall S times longer, still 2 triangles)")
+    r.add_argument("--camera", metavar="EYE:TARGET", help="EX,EY,EZ:TX,TY,TZ")
+    lens = r.add_mutually_exclusive_group()
+    lens.add_argument("--fov", type=float, metavar="DEG", help="vertical field of view (perspective)")
+    lens.add_argument("--ortho", type=float, metavar="HALF_HEIGHT", help="orthographic: world units above and "
+                      "below the target")
+    r.add_argument("--light", action="append", metavar="dir:X,Y,Z|point:X,Y,Z[:I]",
+                   help="a light (repeat for several); dir points toward the light")
+    r.add_argument("--shading", choices=("normal-mapped", "flat", "vertex", "world-space"), default="normal-mapped")
+    r.add_argument("--frame", choices=("mikktspace", "orthonormal"), default="mikktspace")
+    r.add_argument("--aov", choices=("normal", "tangent", "bitangent", "uv", "normal-map"))
+    r.add_argument("--samples", type=int, default=4, metavar="N", help="MSAA samples (colour only)")
+    r.add_argument("--force", action="store_true")
+    r.set_defaults(func=cmd_render)
 
     d = sub.add_parser("demo", help="the lecture's figures, on built-in content")
     d.add_argument("-o", "--output", default="demo-out", help="folder (default demo-out)")

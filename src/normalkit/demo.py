@@ -1,7 +1,10 @@
-"""``normalkit demo``: the lecture's figures made from built-in procedural content.
+"""``normalkit demo``: the lecture's figures, rendered from built-in procedural content.
 
-Writes textures, their normal maps, flat vs normal-mapped previews under a moving light (a GIF),
-and an ``index.html`` contact sheet with captions.
+Textures and their normal maps first (made by ``generate``), then the 3D figures (OpenGL): the sphere
+of rocks lit flat vs normal-mapped, the brick wall as two triangles plus a map vs real per-brick
+geometry (and three times longer by UV scale alone), the cube with one map on every face used as
+world space (wrong) vs tangent space (right), the T/B/N debug views, and a moving light. Everything
+lands in one folder with an ``index.html`` contact sheet.
 """
 
 from __future__ import annotations
@@ -13,68 +16,158 @@ from typing import IO
 
 import numpy as np
 
-from .generate import normals_from_height
+from . import scenes
 from .io import write_image, write_normal_map
-from .shading import shade_plane
 from .textures import bricks, rocks
 
-
-def _light(angle: float, elevation: float = 35.0) -> np.ndarray:
-    e = np.radians(elevation)
-    return np.array([np.cos(angle) * np.cos(e), np.sin(angle) * np.cos(e), np.sin(e)], np.float32)
+LIGHT = (-0.6, 0.7, 0.6)
 
 
-def _save_gif(path: Path, frames: list[np.ndarray]) -> None:
+def _save_gif(path: Path, frames: list[np.ndarray], ms: int = 80) -> None:
     from PIL import Image
 
     tmp = path.with_name(f".{path.name}.tmp")
     images = [Image.fromarray(f) for f in frames]
-    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=80, loop=0)
+    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=ms, loop=0)
     tmp.replace(path)
+
+
+def _label(img: np.ndarray, text: str) -> np.ndarray:
+    """Draw a caption strip under an image (Pillow's default font)."""
+    from PIL import Image, ImageDraw
+
+    h, w = img.shape[:2]
+    canvas = Image.new("RGB", (w, h + 22), (24, 24, 24))
+    canvas.paste(Image.fromarray(np.ascontiguousarray(img[..., :3])), (0, 0))
+    ImageDraw.Draw(canvas).text((6, h + 5), text, fill=(230, 230, 230))
+    return np.asarray(canvas)
+
+
+def _side_by_side(*panels: np.ndarray) -> np.ndarray:
+    h = max(p.shape[0] for p in panels)
+    padded = [np.pad(p, ((0, h - p.shape[0]), (0, 4), (0, 0)), constant_values=24) for p in panels]
+    return np.concatenate(padded, axis=1)[:, :-4]
 
 
 def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> Path:
     """Make every figure in ``out_dir`` (created if needed); returns the path of ``index.html``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures: list[tuple[str, str]] = []  # (file, caption)
+    figures: list[tuple[str, str, str]] = []  # (section, file, caption)
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
         if log is not None:
             print(f"[{time.perf_counter() - t0:6.1f}s] {msg}", file=log, flush=True)
 
-    # strength ~ feature width in texels, so a dome's rim tilts by about 45 degrees at any size
-    for name, (albedo, height), strength in (("rocks", rocks(size), size / 16), ("bricks", bricks(size), size / 64)):
-        say(f"{name}: textures and normal map")
-        normals = normals_from_height(height, strength=strength, kernel="sobel", edges="wrap")
-        write_image(out_dir / f"{name}_albedo.png", np.round(albedo * 255).astype(np.uint8), overwrite=True)
-        write_image(out_dir / f"{name}_height.png", np.round(height * 65535).astype(np.uint16), overwrite=True)
-        write_normal_map(out_dir / f"{name}_normal.png", normals, overwrite=True)
-        flat = np.zeros_like(normals)
-        flat[..., 2] = 1.0
-        light = _light(np.radians(135))
-        side = np.concatenate([shade_plane(flat, albedo, light), shade_plane(normals, albedo, light)], axis=1)
-        write_image(out_dir / f"{name}_flat_vs_mapped.png", side, overwrite=True)
-        frames = [np.concatenate([shade_plane(flat, albedo, _light(a)), shade_plane(normals, albedo, _light(a))],
-                                 axis=1)[::2, ::2] for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)]
-        _save_gif(out_dir / f"{name}_moving_light.gif", frames)
-        figures += [
-            (f"{name}_albedo.png", f"{name}: colour texture (procedural, tileable)"),
-            (f"{name}_height.png", f"{name}: height (16-bit)"),
-            (f"{name}_normal.png", f"{name}: tangent-space normal map, Sobel, strength {strength:g}, OpenGL Y+"),
-            (f"{name}_flat_vs_mapped.png", f"{name}: lit with the surface normal only (left) vs per-pixel "
-             "normals from the map (right), same light"),
-            (f"{name}_moving_light.gif", f"{name}: the light circles; only the mapped side responds"),
-        ]
+    def save(name: str, img: np.ndarray, section: str, caption: str) -> None:
+        write_image(out_dir / name, np.ascontiguousarray(img[..., :3]), compression=6, overwrite=True)
+        figures.append((section, name, caption))
+
+    # -------------------------------------------------------------- textures (the 2D part)
+    say("textures and their normal maps")
+    from .generate import normals_from_height
+
+    for kind, (albedo, height), k in (("rocks", rocks(size), size / 16), ("bricks", bricks(size), size / 64)):
+        write_image(out_dir / f"{kind}_height.png", np.round(height * 65535).astype(np.uint16), overwrite=True)
+        write_normal_map(out_dir / f"{kind}_normal.png", normals_from_height(height, strength=k), overwrite=True)
+        save(f"{kind}_albedo.png", np.round(albedo * 255).astype(np.uint8), "Textures",
+             f"{kind}: colour texture (procedural, tileable)")
+        figures.append(("Textures", f"{kind}_normal.png", f"{kind}: its tangent-space normal map (Sobel, strength "
+                        f"{k:g}, OpenGL Y+), from the height {kind}_height.png"))
+
+    # -------------------------------------------------------------- 3D figures
+    from .render import Camera, Light, Renderer, RenderSettings
+
+    r = Renderer()
+    say(f"renderer: {r.info}")
+    light = [Light(vector=LIGHT)]
+
+    def shot(scene, name: str, *, w: int = 420, h: int = 360, **kw) -> np.ndarray:
+        eye, target = scenes.CAMERAS[name]
+        cam = kw.pop("camera", None) or Camera(eye=eye, target=target)
+        return r.render(scene, RenderSettings(size=(w, h), camera=cam, lights=kw.pop("lights", light), **kw)).pixels
+
+    say("rocks sphere: flat vs normal-mapped")
+    sphere = scenes.rocks_sphere(size=size)
+    tris = len(sphere.instances[0].mesh.faces)
+    flat = shot(sphere, "rocks-sphere", shading="vertex")
+    mapped = shot(sphere, "rocks-sphere")
+    save("sphere_flat_vs_mapped.png", _side_by_side(_label(flat, f"what we have: {tris} triangles, no map"),
+                                                    _label(mapped, f"what we want: the same {tris}, plus a map")),
+         "Per-pixel normals", "The only shape information on the left is the sphere itself: each rock is lit as a "
+         "flat decal. On the right the normal map bends the normal per pixel, and every rock looks rounded.")
+    frames = []
+    for a in np.linspace(0, 2 * np.pi, 24, endpoint=False):
+        lt = [Light(vector=(np.cos(a), 0.5, np.sin(a) + 0.3))]
+        frames.append(_side_by_side(shot(sphere, "rocks-sphere", w=240, h=200, shading="vertex", lights=lt),
+                                    shot(sphere, "rocks-sphere", w=240, h=200, lights=lt))[..., :3])
+    _save_gif(out_dir / "sphere_moving_light.gif", frames)
+    figures.append(("Per-pixel normals", "sphere_moving_light.gif", "A light circles the sphere: only the "
+                    "normal-mapped rocks (right) answer it with moving highlights and shadows."))
+
+    say("brick wall: two triangles + map vs per-brick geometry")
+    wall = scenes.brick_wall(size=size)
+    real = scenes.brick_wall_real(size=size)
+    n2, nr = len(wall.instances[0].mesh.faces), len(real.instances[0].mesh.faces)
+    oblique = Camera(eye=(1.9, 0.5, 2.4), target=(0.0, 0.0, 0.0))
+    a1 = shot(wall, "brick-wall", camera=oblique)
+    b1 = shot(real, "brick-wall-geometry", camera=oblique)
+    save("wall_map_vs_geometry.png", _side_by_side(_label(a1, f"1. two triangles + textures ({n2} triangles)"),
+                                                   _label(b1, f"2. geometry per brick ({nr} triangles)")),
+         "More detail with the same geometry", "Both cover about the same pixels. The left is two triangles with a "
+         "colour texture and a normal map; the right models every brick.")
+
+    long_wall = scenes.brick_wall(uv_scale=3.0, size=size)
+    long_real = scenes.brick_wall_real(repeat=3, size=size)
+    a3 = shot(long_wall, "brick-wall", w=840, h=240, camera=Camera(eye=(0, 0, 4), target=(0, 0, 0), ortho=1.1))
+    b3 = shot(long_real, "brick-wall-geometry", w=840, h=240, camera=Camera(eye=(0, 0, 4), target=(0, 0, 0), ortho=1.1))
+    n3, nr3 = len(long_wall.instances[0].mesh.faces), len(long_real.instances[0].mesh.faces)
+    save("wall_three_times_longer.png", np.concatenate([
+        _label(a3, f"still {n3} triangles: just scale the UVs (x3)"),
+        _label(b3, f"triple the geometry: {nr3} triangles")], axis=0),
+         "More detail with the same geometry", "The wall three times longer. The mapped wall keeps its two "
+         "triangles (UVs scaled by 3); the modelled wall needs three times the triangles.")
+
+
+    say("cube: the same map on every face, world space vs tangent space")
+    cube = scenes.cube_scene(size=size)
+    lt = [Light(vector=(1.0, 0.3, 0.2))]
+    wrong = shot(cube, "cube", shading="world-space", lights=lt)
+    right = shot(cube, "cube", lights=lt)
+    save("cube_world_vs_tangent.png", _side_by_side(_label(wrong, "wrong: the map used as world-space normals"),
+                                                    _label(right, "right: tangent space, through the TBN matrix")),
+         "Tangent space", "The same normal map on each face. Read as world-space normals (left), every pixel points "
+         "the same way whatever its face: every face shows the same pattern, lit as if it faced the viewer. Taken to "
+         "world space with each face's tangent, bitangent and normal (right), only the face toward the light (+X) is "
+         "lit, and the bumps follow each face.")
+
+    say("TBN debug views")
+    views = []
+    for aov, cap in (("tangent", "T (tangent, along +u)"), ("bitangent", "B = w cross(N, T)"),
+                     ("normal", "N after the map"), ("uv", "UV")):
+        res = r.render(sphere, RenderSettings(size=(240, 240), camera=Camera(eye=scenes.CAMERAS["rocks-sphere"][0]),
+                                              aov=aov))
+        rgb = res.pixels[..., :3] if aov == "uv" else (res.pixels[..., :3] + 1) / 2
+        img = np.where(res.mask[..., None], np.round(np.clip(rgb, 0, 1) * 255), 24).astype(np.uint8)
+        views.append(_label(img, cap))
+    save("tbn_debug.png", _side_by_side(*views), "Tangent space",
+         "The frame as colours (x, y, z -> r, g, b): the tangent follows u around the sphere, the bitangent points "
+         "to the image top (north), and the mapped normal carries the rocks.")
+
+    # -------------------------------------------------------------- contact sheet
     index = out_dir / "index.html"
-    cells = "\n".join(f'<figure><img src="{html.escape(f)}" loading="lazy"><figcaption>{html.escape(c)}'
-                      "</figcaption></figure>" for f, c in figures)
-    page = ("<!doctype html><meta charset=utf-8><title>normalkit demo</title><style>body{font-family:sans-serif;"
-            "background:#222;color:#ddd}figure{display:inline-block;margin:8px;vertical-align:top;max-width:"
-            "520px}img{max-width:520px;image-rendering:pixelated}</style><h1>normalkit: the lecture's "
-            f"figures</h1>\n{cells}\n")
+    sections: dict[str, list[str]] = {}
+    for section, f, cap in figures:
+        sections.setdefault(section, []).append(
+            f'<figure><img src="{html.escape(f)}" loading="lazy"><figcaption>{html.escape(cap)}</figcaption></figure>')
+    body = "\n".join(f"<h2>{html.escape(s)}</h2>\n" + "\n".join(items) for s, items in sections.items())
+    page = ("<!doctype html><meta charset=utf-8><title>normalkit: normal mapping, the lecture's figures</title>"
+            "<style>body{font-family:sans-serif;background:#181818;color:#ddd;margin:24px}figure{display:inline-block;"
+            "margin:8px;vertical-align:top;max-width:880px}img{max-width:880px}figcaption{max-width:860px}</style>"
+            "<h1>Normal mapping: the lecture's figures</h1>\n" + body + "\n")
     tmp = index.with_name(".index.html.tmp")
     tmp.write_text(page)
     tmp.replace(index)
+    r.release()
     say(f"wrote {len(figures)} figures")
     return index

@@ -44,11 +44,15 @@ class Material:
 
 @dataclass
 class ImageData:
-    """An image as stored in the asset: encoded bytes and their MIME type."""
+    """An image of a scene: encoded bytes as stored in an asset, or pixels made in memory (or both).
+
+    ``pixels`` is (H, W, C) uint8/uint16, or float32 in [0, 1] (a normal map's texels (n + 1) / 2).
+    """
 
     data: bytes
     mime_type: str
     name: str = ""
+    pixels: Any = None
 
 
 @dataclass

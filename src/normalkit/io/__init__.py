@@ -10,6 +10,7 @@ from .images import (
     WRITE_SUFFIXES,
     Image,
     convention_meta,
+    decode_image_bytes,
     read_image,
     read_normal_map,
     write_image,
@@ -31,6 +32,6 @@ def write_gltf(path, scene, *, overwrite: bool = False):  # noqa: ANN001
 
 __all__ = [
     "load_scene", "write_gltf",
-    "FLOAT_SUFFIXES", "READ_SUFFIXES", "WRITE_SUFFIXES", "Image", "convention_meta", "read_image",
+    "FLOAT_SUFFIXES", "READ_SUFFIXES", "WRITE_SUFFIXES", "Image", "convention_meta", "decode_image_bytes", "read_image",
     "read_normal_map", "write_image", "write_normal_map",
 ]

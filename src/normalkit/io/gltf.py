@@ -358,8 +358,8 @@ def write_gltf(path: str | os.PathLike, scene: Scene, *, overwrite: bool = False
     for i, im in enumerate(doc.images or []):
         data = scene.images[i]
         im.uri = None
-        im.bufferView = blob.view(data.data)
-        im.mimeType = data.mime_type
+        im.bufferView = blob.view(data.data or _encode_pixels(data.pixels))
+        im.mimeType = data.mime_type if data.data else "image/png"
     doc.buffers[0].byteLength = len(blob.data)
     with atomic_path(out, overwrite=overwrite) as tmp:
         if out.suffix.lower() == ".glb":
@@ -370,6 +370,16 @@ def write_gltf(path: str | os.PathLike, scene: Scene, *, overwrite: bool = False
             doc.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(bytes(blob.data)).decode()
             tmp.write_text(doc.to_json())
     return out
+
+
+def _encode_pixels(pixels) -> bytes:
+    """PNG bytes for an in-memory image (float [0, 1] becomes 8-bit)."""
+    from .png import encode_png
+
+    a = np.asarray(pixels)
+    if a.dtype.kind == "f":
+        a = np.round(np.clip(a, 0, 1) * 255).astype(np.uint8)
+    return encode_png(a, compression=6)
 
 
 def _reread(reader: _Reader, mi: int, pi: int) -> Mesh:

@@ -152,6 +152,18 @@ def convention_meta(y: str | GreenChannel) -> dict[str, str]:
     return {METADATA_KEY: parse_green(y).value}
 
 
+def decode_image_bytes(data: bytes, *, what: str = "image") -> NDArray:
+    """Decode an encoded PNG/JPEG (e.g. embedded in glTF) to (H, W, C) in RGB(A) order, its own dtype."""
+    import cv2
+
+    a = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if a is None:
+        raise NormalkitError(f"{what}: could not decode the embedded image")
+    if a.ndim == 2:
+        return a[..., None]
+    return np.ascontiguousarray(a[..., [2, 1, 0, 3][: a.shape[2]]]) if a.shape[2] in (3, 4) else a
+
+
 def read_image(path: str | os.PathLike, *, max_pixels: int | None = None) -> Image:
     """Read an image file into an :class:`Image` (pixels in the file's own dtype).
 
