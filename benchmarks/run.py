@@ -135,7 +135,46 @@ def _reference_mikktspace_seconds(m, uv: np.ndarray, src: Path) -> float:
         return float(out.stderr.decode().split("seconds=")[1].split()[0])
 
 
-BENCHES = {"generate": bench_generate, "cli": bench_cli, "tangents": bench_tangents}
+def bench_render(size: int, repeat: int, pyrender_python: str | None = None) -> None:
+    """Frame time at 1920x1080 for a 1M-triangle normal-mapped sphere with 4 lights (render() with its
+    read-back of the frame), beside pyrender on the same mesh, textures and lights when its Python is given."""
+    from normalkit import scenes
+    from normalkit.mesh import uv_sphere
+    from normalkit.render import Camera, Light, Renderer, RenderSettings
+    from normalkit.tangents import compute_tangents
+
+    sc = scenes.rocks_sphere(size=1024)
+    mesh, _ = compute_tangents(uv_sphere(500, 1000))
+    sc.instances[0].mesh = mesh.with_(material=0)
+    lights = [Light(vector=v) for v in ((-0.6, 0.7, 0.6), (0.8, 0.2, 0.5), (0.0, -0.5, 1.0), (0.3, 1.0, -0.2))]
+    cam = Camera(eye=(0.0, 0.6, 3.4), target=(0.0, 0.0, 0.0))
+    r = Renderer()
+    w, h = 1920, 1080
+    for samples in (1, 4):
+        s = RenderSettings(size=(w, h), camera=cam, lights=lights, samples=samples)
+        t = median_time(lambda s=s: r.render(sc, s), repeat)
+        print(f"render 1920x1080, {len(mesh.faces)} triangles, 4 lights, MSAA {samples}: {t * 1000:8.1f} ms/frame "
+              f"({1 / t:6.1f} fps) on {r.info}")
+    if pyrender_python:
+        view, _ = cam.matrices(w / h)
+        albedo = (np.asarray(sc.images[0].pixels)).astype(np.uint8)
+        normal = np.asarray(sc.images[1].pixels)  # the same 8-bit texels
+        with tempfile.TemporaryDirectory() as d:
+            f = Path(d) / "scene.npz"
+            np.savez(f, positions=mesh.positions, normals=mesh.normals, uvs=mesh.uvs[0] * np.float32([4, 2]),
+                     faces=mesh.faces.astype(np.uint32), tangents=mesh.tangents, albedo=albedo, normal=normal,
+                     view=view, lights=np.array([lt.vector for lt in lights]), size=np.array([w, h]))
+            env = {**__import__("os").environ, "PYOPENGL_PLATFORM": "egl"}
+            out = subprocess.run([pyrender_python, str(Path(__file__).with_name("peer_pyrender.py")), str(f),
+                                  str(repeat)], capture_output=True, text=True, check=True, env=env)
+        peer = float(out.stdout.strip().splitlines()[-1])
+        s = RenderSettings(size=(w, h), camera=cam, lights=lights, samples=1)
+        ours = median_time(lambda: r.render(sc, s), repeat)
+        report("    normalkit render (MSAA 1)", ours, "pyrender 0.1.45, same scene (same run)", peer)
+    r.release()
+
+
+BENCHES = {"generate": bench_generate, "cli": bench_cli, "tangents": bench_tangents, "render": bench_render}
 
 
 def main() -> int:
@@ -144,10 +183,13 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ",".join(BENCHES))
     ap.add_argument("--mikktspace-dir", type=Path, help="folder with the reference mikktspace.c/.h")
+    ap.add_argument("--pyrender-python", help="a Python with pyrender installed (the render peer)")
     args = ap.parse_args()
     for name in args.only.split(","):
         if name.strip() == "tangents":
             bench_tangents(args.size, args.repeat, args.mikktspace_dir)
+        elif name.strip() == "render":
+            bench_render(args.size, args.repeat, args.pyrender_python)
         else:
             BENCHES[name.strip()](args.size, args.repeat)
     return 0

@@ -328,8 +328,10 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
                 if ref is not None:
                     ref.uv_scale = (ref.uv_scale[0] * args.uv_scale, ref.uv_scale[1] * args.uv_scale)
     if args.normal_map:
-        n, _ = read_normal_map(args.normal_map)
-        scene.images.append(ImageData(b"", "image/png", Path(args.normal_map).name, (n + 1) * np.float32(0.5)))
+        from .codec import encode
+
+        n, _ = read_normal_map(args.normal_map)  # in normalkit's Y+, whatever the file's convention
+        scene.images.append(ImageData(b"", "image/png", Path(args.normal_map).name, encode(n, bits=16)))
         if not scene.materials:
             scene.materials.append(Material())
         for inst in scene.instances:

@@ -21,11 +21,11 @@ BUILTIN = ("rocks-sphere", "brick-wall", "brick-wall-geometry", "cube")
 
 @lru_cache(maxsize=4)
 def _maps(kind: str, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """(albedo uint8 sRGB, normal map texels float32 in [0, 1]) of a procedural texture."""
+    """(albedo uint8 sRGB, normal map uint8 texels, as an asset ships them) of a procedural texture."""
     albedo, height = rocks(size) if kind == "rocks" else bricks(size)
     strength = size / 16 if kind == "rocks" else size / 64
-    n = normals_from_height(height, strength=strength, kernel="sobel", edges="wrap")
-    return np.round(albedo * 255).astype(np.uint8), (n + 1) * np.float32(0.5)
+    n = normals_from_height(height, strength=strength, kernel="sobel", edges="wrap", bits=8)
+    return np.round(albedo * 255).astype(np.uint8), n
 
 
 def _textured(mesh: Mesh, kind: str, *, size: int, uv_scale=(1.0, 1.0), normal_map: bool = True) -> Scene:

@@ -55,6 +55,7 @@ class RenderSettings:
     normal_map_y: str = "opengl"  #: the maps' green convention ('directx' flips Y)
     ignore_handedness: bool = False  #: teaching switch: treat every w as +1
     background: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: sRGB
+    anisotropy: float = 1.0  #: texture anisotropy; cheap on GPUs, ~0.5 s a 1080p frame on llvmpipe at 8
 
     def validate(self) -> None:
         w, h = self.size
@@ -150,31 +151,36 @@ class Renderer:
         return self._textures[key]
 
     def _upload(self, a: NDArray, *, srgb: bool):
+        """A mipmapped RGBA texture. Colour is 8-bit sRGB (the GPU linearises when sampling); data (normal
+        maps) keeps its own depth: UNORM8 / UNORM16 sample exactly c / max, float is uploaded as is."""
         import moderngl
 
         a = np.asarray(a)
         if a.ndim == 2:
             a = a[..., None]
         h, w, c = a.shape
-        if srgb:  # 8-bit sRGB colour: the GPU linearises when sampling
+        if srgb:
+            src = a if a.dtype == np.uint8 else np.round(
+                np.clip(a / (65535.0 if a.dtype == np.uint16 else 1.0), 0, 1) * 255).astype(np.uint8)
             rgba = np.empty((h, w, 4), np.uint8)
-            src = a if a.dtype == np.uint8 else (np.round(np.clip(a / (65535.0 if a.dtype == np.uint16 else 1.0),
-                                                                     0, 1) * 255).astype(np.uint8))
             rgba[..., :3] = src[..., :3] if c >= 3 else src[..., :1]
             rgba[..., 3] = src[..., 3] if c == 4 else 255
             tex = self.ctx.texture((w, h), 4, rgba.tobytes(), internal_format=_GL_SRGB8_ALPHA8)
-        else:  # linear data (normal maps): exactly c / max as float, like an UNORM texture samples
-            scale = {np.dtype(np.uint8): 1 / 255, np.dtype(np.uint16): 1 / 65535}.get(a.dtype, 1.0)
-            rgb = np.zeros((h, w, 3), np.float32)
-            rgb[..., : min(c, 3)] = a[..., : min(c, 3)].astype(np.float32) * np.float32(scale)
+        else:
+            dtype, top = {np.dtype(np.uint8): ("f1", 255), np.dtype(np.uint16): ("nu2", 65535)}.get(
+                a.dtype, ("f4", 1.0))
+            store = np.uint8 if dtype == "f1" else np.uint16 if dtype == "nu2" else np.float32
+            rgba = np.zeros((h, w, 4), store)
+            rgba[..., : min(c, 3)] = a[..., : min(c, 3)]
+            rgba[..., 3] = top
             if c == 2:  # two-channel map: rebuild z
-                xy = rgb[..., :2] * 2 - 1
-                rgb[..., 2] = (np.sqrt(np.clip(1 - (xy**2).sum(-1), 0, 1)) + 1) / 2
-            tex = self.ctx.texture((w, h), 3, rgb.tobytes(), dtype="f4")
+                xy = rgba[..., :2].astype(np.float64) / top * 2 - 1
+                z = (np.sqrt(np.clip(1 - (xy**2).sum(-1), 0, 1)) + 1) / 2 * top
+                rgba[..., 2] = np.round(z) if store != np.float32 else z
+            tex = self.ctx.texture((w, h), 4, rgba.tobytes(), dtype=dtype)
         tex.repeat_x = tex.repeat_y = True
         tex.build_mipmaps()
         tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-        tex.anisotropy = 8.0
         return tex
 
     # ------------------------------------------------------------ drawing
@@ -261,12 +267,16 @@ class Renderer:
         }
         if has_map:
             assert mat.normal_texture is not None
-            self._texture(scene, mat.normal_texture.image, "normal").use(location=0)
+            tex = self._texture(scene, mat.normal_texture.image, "normal")
+            tex.anisotropy = s.anisotropy
+            tex.use(location=0)
             uniforms.update(u_normal_map=0, u_normal_scale=mat.normal_texture.scale,
                             u_normal_uv=mat.normal_texture.uv_matrix())
         if "HAS_BASE_COLOR_MAP" in defines:
             assert mat.base_color_texture is not None
-            self._texture(scene, mat.base_color_texture.image, "base").use(location=1)
+            tex = self._texture(scene, mat.base_color_texture.image, "base")
+            tex.anisotropy = s.anisotropy
+            tex.use(location=1)
             uniforms.update(u_base_color_map=1, u_base_color_uv=mat.base_color_texture.uv_matrix())
         pos = np.zeros((8, 4))
         col = np.zeros((8, 3))
