@@ -369,6 +369,90 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
     return 0
 
 
+def _scene_mesh(path: str, what: str):
+    """All primitives of a mesh file in world space, merged into one mesh (the UV set 0 they share)."""
+    from .io import load_scene
+    from .mesh import merge
+
+    scene = load_scene(path)
+    meshes = [inst.mesh.transformed(inst.world) for inst in scene.instances]
+    if len(meshes) == 1:
+        return meshes[0]
+    keep = [m for m in meshes if (m.uv is not None) == (meshes[0].uv is not None)]
+    if len(keep) != len(meshes) or any((m.normals is None) != (meshes[0].normals is None) for m in meshes):
+        raise NormalkitError(f"{path}: the {what}'s primitives differ in their attributes; give them UVs and normals")
+    if any((m.tangents is None) != (meshes[0].tangents is None) for m in meshes):
+        meshes = [m.with_(tangents=None) for m in meshes]
+    return merge(meshes, name=Path(path).stem)
+
+
+def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
+    import time
+
+    from .bake import bake_normals, verify_bake
+    from .io import FLOAT_SUFFIXES, convention_meta, write_image
+    from .io._atomic import atomic_path, check_writable
+
+    if not isinstance(args.size, int) or args.size <= 0:
+        raise NormalkitError(f"--size: expected a positive whole number, got {args.size}")
+    check_writable(args.output, overwrite=args.force)
+    if args.report:
+        check_writable(args.report, overwrite=args.force)
+    t0 = time.perf_counter()
+    low = _scene_mesh(args.low, "low-poly")
+    highs = [_scene_mesh(h, "high-poly") for h in args.high]
+    cage = _scene_mesh(args.cage, "cage") if args.cage else None
+    load_s = time.perf_counter() - t0
+    result = bake_normals(highs, low, size=args.size, extrusion=args.extrusion, max_distance=args.max_distance,
+                          cage=cage, samples=args.samples, padding=args.padding, progress=err)
+    rep = result.report
+    for note in rep.notes:
+        print(f"note: {note}", file=err)
+    t = time.perf_counter()
+    dst = Path(args.output)
+    if dst.suffix.lower() in FLOAT_SUFFIXES:
+        n = result.normals.copy()
+        if args.y == "directx":
+            n[..., 1] *= -1
+        write_image(dst, n, meta=convention_meta(args.y), overwrite=args.force)
+    else:
+        from .io import write_normal_map
+
+        write_normal_map(dst, result.normals, bits=args.bits, y=args.y, overwrite=args.force)
+    rep.seconds["load"] = round(load_s, 3)
+    rep.seconds["write"] = round(time.perf_counter() - t, 3)
+    summary = rep.to_dict()
+    if args.verify:
+        import numpy as np
+
+        from .codec import decode, encode
+
+        if dst.suffix.lower() in FLOAT_SUFFIXES:
+            shown = result.normals
+        else:  # check what was written: the quantised texels
+            shown = decode(encode(result.normals, bits=args.bits), normalize=False)
+        low_t = low
+        if low.tangents is None:
+            from .tangents import compute_tangents
+
+            low_t, _ = compute_tangents(low if low.normals is not None else low)
+        t = time.perf_counter()
+        v = verify_bake(np.asarray(shown), highs, low_t, points=args.verify_points, extrusion=rep.extrusion,
+                        max_distance=rep.max_distance, cage=cage)
+        rep.seconds["verify"] = round(time.perf_counter() - t, 3)
+        summary["verify"] = v.to_dict()
+        print(f"verify ({v.points} points): mean {v.mean_deg:.4f} deg, p99 {v.p99_deg:.4f}, max {v.max_deg:.3f}; "
+              f"near island borders ({v.border_points} points): mean {v.border_mean_deg:.4f}, "
+              f"p99 {v.border_p99_deg:.4f}, max {v.border_max_deg:.3f}", file=out)
+    summary["seconds"] = rep.seconds
+    if args.report:
+        with atomic_path(args.report, overwrite=args.force) as tmp:
+            tmp.write_text(json.dumps(summary, indent=2))
+    print(f"{dst}: {rep.size[0]}x{rep.size[1]}, {rep.texels_covered} texels covered, {rep.misses} misses, "
+          f"{sum(rep.seconds.values()):.2f} s", file=out)
+    return 0
+
+
 def cmd_demo(args, out: IO[str], err: IO[str]) -> int:
     from .demo import run_demo
 
@@ -487,6 +571,26 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--samples", type=int, default=4, metavar="N", help="MSAA samples (colour only)")
     r.add_argument("--force", action="store_true")
     r.set_defaults(func=cmd_render)
+
+    k = sub.add_parser("bake", help="bake a high-poly's normals into a low-poly's normal map")
+    k.add_argument("--high", nargs="+", required=True, metavar="HIGH", help="high-poly mesh file(s)")
+    k.add_argument("--low", required=True, metavar="LOW", help="low-poly mesh file (its UV set 0 is baked into)")
+    k.add_argument("-o", "--output", required=True, help=".png/.tga/.tif, or .exr/.npy for float32")
+    k.add_argument("--size", type=int, default=1024, metavar="N", help="texels on a side")
+    k.add_argument("--extrusion", type=float, metavar="E", help="ray start above the surface (default 2%% of "
+                   "the low-poly's bounding-box diagonal)")
+    k.add_argument("--max-distance", type=float, metavar="D", help="how far below the surface rays reach "
+                   "(default 4%% of the diagonal)")
+    k.add_argument("--cage", metavar="CAGE", help="a mesh with the low-poly's topology; rays start on it")
+    k.add_argument("--samples", type=int, default=1, metavar="N", help="jittered samples per texel")
+    k.add_argument("--padding", type=int, default=16, metavar="PX", help="dilate islands by this many texels")
+    k.add_argument("--y", choices=("opengl", "directx"), default="opengl")
+    k.add_argument("--bits", type=int, choices=(8, 16), default=8)
+    k.add_argument("--report", metavar="REPORT.json", help="write texels covered, misses, fall-backs, seconds")
+    k.add_argument("--verify", action="store_true", help="measure the angular error as a renderer would show it")
+    k.add_argument("--verify-points", type=int, default=1_000_000, metavar="N")
+    k.add_argument("--force", action="store_true")
+    k.set_defaults(func=cmd_bake)
 
     d = sub.add_parser("demo", help="the lecture's figures, on built-in content")
     d.add_argument("-o", "--output", default="demo-out", help="folder (default demo-out)")

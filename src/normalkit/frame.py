@@ -49,6 +49,9 @@ def to_tangent_space(vn: NDArray, vt: NDArray, w: NDArray, n_world: NDArray, *, 
     normalises m; perturb_normal(vn, vt, w, result) returns n_world again.
     """
     t, b, n = tangent_frame(vn, vt, w, frame=frame)
-    mat = np.stack([t, b, n], axis=-1)  # columns T, B, N
-    m = np.linalg.solve(mat, np.asarray(n_world, np.float64)[..., None])[..., 0]
+    x = np.asarray(n_world, np.float64)
+    # [T B N]^-1 x by Cramer's rule: rows cross(B, N), cross(N, T), cross(T, B) over det = T . (B x N)
+    bn, nt, tb = np.cross(b, n), np.cross(n, t), np.cross(t, b)
+    det = np.sum(t * bn, axis=-1, keepdims=True)
+    m = np.stack([np.sum(bn * x, -1), np.sum(nt * x, -1), np.sum(tb * x, -1)], axis=-1) / det
     return m / np.linalg.norm(m, axis=-1, keepdims=True)

@@ -73,6 +73,30 @@ class Mesh:
         """A copy with some fields replaced (validated again)."""
         return replace(self, **changes)
 
+    def transformed(self, world: NDArray) -> Mesh:
+        """This mesh moved by a 4x4 world matrix, as the renderer's vertex stage moves it: positions by the
+        matrix, normals by its inverse-transpose (renormalised), tangents by its 3x3 part with w flipped
+        when the matrix mirrors. Triangles of a mirroring matrix are re-wound to stay counter-clockwise."""
+        m = np.asarray(world, float)
+        if np.allclose(m, np.eye(4)):
+            return self
+        a = m[:3, :3]
+        det = float(np.linalg.det(a))
+        if abs(det) < 1e-30:
+            raise NormalkitError(f"mesh {self.name!r}: its world matrix is singular")
+        pos = self.positions @ a.T + m[:3, 3]
+        nrm = None
+        if self.normals is not None:
+            nrm = self.normals @ np.linalg.inv(a)
+            nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-30)
+        tan = None
+        if self.tangents is not None:
+            t = self.tangents[:, :3] @ a.T
+            t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-30)
+            tan = np.concatenate([t, self.tangents[:, 3:] * np.sign(det)], axis=1)
+        faces = self.faces if det > 0 else self.faces[:, ::-1]
+        return self.with_(positions=pos, normals=nrm, tangents=tan, faces=faces)
+
     def corners(self, attribute: NDArray) -> NDArray:
         """Per-face-corner copy of a per-vertex attribute: (m, 3, k)."""
         return attribute[self.faces]
@@ -168,8 +192,10 @@ _CUBE_FACES = (
 )
 
 
-def cube(size: float = 2.0) -> Mesh:
-    """A cube of 24 vertices: one UV island per face (the whole image on every face), hard edges."""
+def cube(size: float = 2.0, *, atlas: bool = False) -> Mesh:
+    """A cube of 24 vertices with hard edges. Every face shows the whole image (one UV island per face,
+    all on top of each other), or with ``atlas`` each face gets its own cell of a 3 x 2 layout (with gaps),
+    the layout a bake needs."""
     pos, nrm, uvs, faces = [], [], [], []
     h = size / 2
     for k, axes in enumerate(_CUBE_FACES):
@@ -177,7 +203,10 @@ def cube(size: float = 2.0) -> Mesh:
         for du, dv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
             pos.append(h * (n + du * t + dv * b))
             nrm.append(n)
-            uvs.append(((du + 1) / 2, (1 - dv) / 2))
+            u, v = (du + 1) / 2, (1 - dv) / 2
+            if atlas:  # cell (k % 3, k // 3) of a 3 x 2 grid, 6 % margins
+                u, v = (k % 3 + 0.06 + 0.88 * u) / 3, (k // 3 + 0.06 + 0.88 * v) / 2
+            uvs.append((u, v))
         o = 4 * k
         faces += [(o, o + 1, o + 2), (o, o + 2, o + 3)]
     return Mesh(positions=np.array(pos), faces=np.array(faces), normals=np.array(nrm), uvs=[np.array(uvs)], name="cube")

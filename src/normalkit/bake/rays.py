@@ -1,0 +1,110 @@
+"""Ray casting against the high-poly (Embree through embreex), with the documented fall-backs."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+
+class HighPoly:
+    """The high-poly surface: a BVH and the normals to read at hits (interpolated vertex normals, or face
+    normals for a mesh without them, i.e. flat-shaded)."""
+
+    def __init__(self, positions: NDArray, faces: NDArray, normals: NDArray | None):
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        from ..mesh import face_normals
+
+        self.positions = np.ascontiguousarray(positions, np.float32)
+        self.faces = np.ascontiguousarray(faces, np.int32)
+        self.normals = None if normals is None else np.ascontiguousarray(normals, np.float32)
+        self.face_normals = face_normals(self.positions, self.faces)
+        self.scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(self.scene, self.positions, self.faces)
+        self._tree: Any = None  # a scipy cKDTree of triangle centroids, built on first use
+
+    def cast(self, origins: NDArray, directions: NDArray, lengths: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Nearest hits: (triangle (n,) int32, -1 on a miss; barycentrics (n, 3); distance (n,))."""
+        r = self.scene.run(np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32),
+                           dists=np.ascontiguousarray(lengths, np.float32), output=1)
+        u, v = r["u"].astype(np.float64), r["v"].astype(np.float64)
+        return r["primID"], np.stack([1 - u - v, u, v], -1), r["tfar"].astype(np.float64)
+
+    def normal_at(self, tri: NDArray, bary: NDArray) -> NDArray:
+        """Unit high-poly normals at (triangle, barycentrics)."""
+        if self.normals is None:
+            return self.face_normals[tri].astype(np.float64)
+        from ._kernels import normal_at_kernel
+
+        out = np.empty((len(tri), 3))
+        normal_at_kernel(self.normals, self.faces, np.asarray(tri, np.int64), np.ascontiguousarray(bary[:, 1]),
+                         np.ascontiguousarray(bary[:, 2]), out)
+        return out
+
+    def nearest(self, points: NDArray, candidates: int = 16) -> tuple[NDArray, NDArray]:
+        """The closest surface point among the triangles with the ``candidates`` nearest centroids:
+        (triangle, barycentrics). The last fall-back, for texels no ray reached."""
+        from scipy.spatial import cKDTree
+
+        if self._tree is None:
+            self._tree = cKDTree(self.positions[self.faces].mean(axis=1))
+        k = min(candidates, len(self.faces))
+        _, idx = self._tree.query(points, k=k)
+        idx = np.asarray(idx).reshape(len(points), k)
+        tri = np.empty(len(points), np.int64)
+        bary = np.empty((len(points), 3))
+        _closest(np.asarray(points, np.float64), self.positions.astype(np.float64), self.faces.astype(np.int64),
+                 idx.astype(np.int64), tri, bary)
+        return tri, bary
+
+
+@numba.njit(cache=True)
+def _closest(points, pos, faces, cand, tri_out, bary_out):  # pragma: no cover
+    for q in range(points.shape[0]):
+        best = np.inf
+        p = points[q]
+        for c in range(cand.shape[1]):
+            f = cand[q, c]
+            a, b, cc = pos[faces[f, 0]], pos[faces[f, 1]], pos[faces[f, 2]]
+            w = _closest_bary(p, a, b, cc)
+            x = w[0] * a + w[1] * b + w[2] * cc
+            d = np.sum((x - p) ** 2)
+            if d < best:
+                best = d
+                tri_out[q] = f
+                bary_out[q] = w
+
+
+@numba.njit(cache=True)
+def _closest_bary(p, a, b, c):  # pragma: no cover - Ericson, Real-Time Collision Detection 5.1.5
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = np.dot(ab, ap), np.dot(ac, ap)
+    if d1 <= 0 and d2 <= 0:
+        return np.array([1.0, 0.0, 0.0])
+    bp = p - b
+    d3, d4 = np.dot(ab, bp), np.dot(ac, bp)
+    if d3 >= 0 and d4 <= d3:
+        return np.array([0.0, 1.0, 0.0])
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0 and d1 >= 0 and d3 <= 0:
+        v = d1 / (d1 - d3)
+        return np.array([1 - v, v, 0.0])
+    cp = p - c
+    d5, d6 = np.dot(ab, cp), np.dot(ac, cp)
+    if d6 >= 0 and d5 <= d6:
+        return np.array([0.0, 0.0, 1.0])
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0 and d2 >= 0 and d6 <= 0:
+        w = d2 / (d2 - d6)
+        return np.array([1 - w, 0.0, w])
+    va = d3 * d6 - d5 * d4
+    if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return np.array([0.0, 1 - w, w])
+    den = 1.0 / (va + vb + vc)
+    v, w = vb * den, vc * den
+    return np.array([1 - v - w, v, w])
