@@ -117,8 +117,21 @@ def bench_tangents(size: int, repeat: int, mikktspace_dir: Path | None = None) -
     if mikktspace_dir is not None:
         ref = _reference_mikktspace_seconds(m, uv, mikktspace_dir)
         report("    mikktspace_indexed vs reference C", mikk, "mikktspace.c -O2, 1 thread (same run)", ref)
-    if shutil.which("blender"):
-        print("    (blender found: run benchmarks/blender_tangents.py for calc_tangents on the same mesh)")
+    blender = shutil.which("blender")
+    if blender:
+        from normalkit.io import write_gltf
+        from normalkit.scene import Instance, Scene
+
+        with tempfile.TemporaryDirectory() as d:
+            glb = Path(d) / "sphere.glb"
+            write_gltf(glb, Scene(instances=[Instance(m, np.eye(4))]))
+            peer = Path(__file__).with_name("blender_peer.py")
+            times = []
+            for _ in range(3):
+                res = subprocess.run([blender, "-b", "--factory-startup", "--python", str(peer), "--", "tangents",
+                                      str(glb)], capture_output=True, text=True, check=True)
+                times.append(float(res.stdout.split("seconds=")[1].split()[0]))
+        report("    mikktspace_indexed vs Blender", mikk, "Blender 3.4 mesh.calc_tangents()", statistics.median(times))
 
 
 def _reference_mikktspace_seconds(m, uv: np.ndarray, src: Path) -> float:
@@ -174,7 +187,46 @@ def bench_render(size: int, repeat: int, pyrender_python: str | None = None) -> 
     r.release()
 
 
-BENCHES = {"generate": bench_generate, "cli": bench_cli, "tangents": bench_tangents, "render": bench_render}
+def bench_bake(size: int, repeat: int) -> None:
+    """2048² from the ~1M-triangle bolted panel, whole process (`normalkit bake`, BVH included), beside
+    Blender's Cycles selected-to-active tangent-space bake of the same pair (the bake call alone) where
+    blender is installed; both maps measured by the same check (verify_bake, 1M points)."""
+    from normalkit.bake import verify_bake
+    from normalkit.bake.examples import panel_pair
+    from normalkit.io import read_image, write_gltf
+    from normalkit.scene import Instance, Scene
+    from normalkit.tangents import compute_tangents
+
+    high, low = panel_pair(resolution=708)
+    low, _ = compute_tangents(low)
+    exe = Path(sys.executable).with_name("normalkit")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        hp, lp, ours = tmp / "high.glb", tmp / "low.glb", tmp / "ours.exr"
+        write_gltf(hp, Scene(instances=[Instance(high, np.eye(4))]))
+        write_gltf(lp, Scene(instances=[Instance(low, np.eye(4))]))
+        cmd = [str(exe), "bake", "--high", str(hp), "--low", str(lp), "-o", str(ours), "--size", "2048",
+               "--extrusion", "0.1", "--max-distance", "0.1", "--force"]
+        _run(cmd)  # warm the numba cache
+        t_ours = statistics.median(_run(cmd) for _ in range(max(3, repeat // 2)))
+        v_ours = verify_bake(read_image(ours).pixels, high, low, points=1_000_000, extrusion=0.1, max_distance=0.1)
+        print(f"bake 2048² from {len(high.faces)} triangles: normalkit whole process {t_ours:.2f} s, "
+              f"error mean {v_ours.mean_deg:.4f} deg, p99 {v_ours.p99_deg:.4f}")
+        blender = shutil.which("blender")
+        if blender:
+            out = tmp / "blender.exr"
+            peer = Path(__file__).with_name("blender_peer.py")
+            res = subprocess.run([blender, "-b", "--factory-startup", "--python", str(peer), "--", "bake", str(hp),
+                                  str(lp), str(out), "2048", "0.1", "0.2"], capture_output=True, text=True, check=True)
+            t_b = float(res.stdout.split("seconds=")[1].split()[0])
+            m = read_image(out).pixels[..., :3].astype(np.float32) * 2 - 1
+            v_b = verify_bake(m, high, low, points=1_000_000, extrusion=0.1, max_distance=0.1)
+            report("    normalkit bake (whole process)", t_ours, "Blender Cycles bake (call alone)", t_b)
+            print(f"    Blender's map: error mean {v_b.mean_deg:.4f} deg, p99 {v_b.p99_deg:.4f}")
+
+
+BENCHES = {"generate": bench_generate, "cli": bench_cli, "tangents": bench_tangents, "render": bench_render,
+           "bake": bench_bake}
 
 
 def main() -> int:
