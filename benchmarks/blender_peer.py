@@ -1,7 +1,7 @@
 """Blender 3.4 as a peer, run inside Blender (Debian's package):
 
     blender -b --factory-startup --python benchmarks/blender_peer.py -- tangents MESH.glb
-    blender -b --factory-startup --python benchmarks/blender_peer.py -- bake HIGH.glb LOW.glb OUT.exr SIZE EXTRUSION MAXRAY
+    blender -b --factory-startup --python benchmarks/blender_peer.py -- bake HIGH LOW OUT.exr SIZE EXTRUSION MAXRAY
 
 Prints one line "seconds=..." (the call alone, after the import) for benchmarks/run.py to read.
 Pitfalls (GUIDE §5): np.bool before the glTF importer; no denoising or the bake is empty.

@@ -103,6 +103,40 @@ def _split_faces(face_start, face_size, uv, pos, row):  # pragma: no cover
     return tri, org, vnum
 
 
+@numba.njit(cache=True, parallel=True)
+def _pair_edges(tw, count, star, nbr, nblocks):  # pragma: no cover
+    """Per lower vertex: its edges to higher vertices, in triangle order; each unpaired edge pairs with the
+    next reversed, unpaired one. An edge belongs to exactly one lower vertex, so blocks of vertices can run
+    in parallel without touching each other's entries."""
+    nverts = count.shape[0] - 1
+    for blk in numba.prange(nblocks):
+        buf = np.empty(16, np.int64)
+        for lo in range(blk * nverts // nblocks, (blk + 1) * nverts // nblocks):
+            s0, s1 = count[lo], count[lo + 1]
+            if 2 * (s1 - s0) > buf.shape[0]:
+                buf = np.empty(2 * (s1 - s0) + 8, np.int64)
+            n = 0
+            for q in range(s0, s1):  # entries (triangle, edge) in triangle order
+                f = star[q]
+                for e in range(3):
+                    a, b = tw[f, e], tw[f, (e + 1) % 3]
+                    if (a == lo and b > lo) or (b == lo and a > lo):
+                        buf[n] = f * 4 + e
+                        n += 1
+            for i in range(n):
+                f, ea = buf[i] // 4, buf[i] % 4
+                if nbr[f, ea] != -1:
+                    continue
+                a0, a1 = tw[f, ea], tw[f, (ea + 1) % 3]
+                for j in range(i + 1, n):
+                    t2, eb = buf[j] // 4, buf[j] % 4
+                    b0, b1 = tw[t2, eb], tw[t2, (eb + 1) % 3]
+                    if b0 == a1 and b1 == a0 and nbr[t2, eb] == -1:
+                        nbr[f, ea] = t2
+                        nbr[t2, eb] = f
+                        break
+
+
 @numba.njit(cache=True)
 def _neighbours(tw, nverts):  # pragma: no cover
     ng = tw.shape[0]
@@ -120,33 +154,7 @@ def _neighbours(tw, nverts):  # pragma: no cover
             star[fill[v]] = g
             fill[v] += 1
     nbr = np.full((ng, 3), -1, np.int64)
-    hi_buf = np.empty(0, np.int64)
-    for lo in range(nverts):
-        s0, s1 = count[lo], count[lo + 1]
-        if s1 - s0 > hi_buf.shape[0] // 2:
-            hi_buf = np.empty(2 * (s1 - s0) + 8, np.int64)
-        # entries (upper vertex, triangle, edge number, direction) in triangle order
-        n = 0
-        ent_hi = hi_buf
-        for q in range(s0, s1):
-            f = star[q]
-            for e in range(3):
-                a, b = tw[f, e], tw[f, (e + 1) % 3]
-                if (a == lo and b > lo) or (b == lo and a > lo):
-                    ent_hi[n] = f * 4 + e  # the upper vertex is read back from tw
-                    n += 1
-        for i in range(n):
-            f, ea = ent_hi[i] // 4, ent_hi[i] % 4
-            if nbr[f, ea] != -1:
-                continue
-            a0, a1 = tw[f, ea], tw[f, (ea + 1) % 3]
-            for j in range(i + 1, n):
-                t2, eb = ent_hi[j] // 4, ent_hi[j] % 4
-                b0, b1 = tw[t2, eb], tw[t2, (eb + 1) % 3]
-                if b0 == a1 and b1 == a0 and nbr[t2, eb] == -1:
-                    nbr[f, ea] = t2
-                    nbr[t2, eb] = f
-                    break
+    _pair_edges(tw, count, star, nbr, max(1, min(nverts, 256)))  # blocks: many per thread
     return nbr
 
 
@@ -191,7 +199,7 @@ def _classify(pos, tri_c, org, row):  # pragma: no cover
     return flag, good, bad
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _tri_info(pos, uv, tri_c, org, flag, good, wid, first):  # pragma: no cover
     """InitTriInfo: welded corners, normalised derivatives, magnitudes and flags of the good triangles."""
     f32 = np.float32
@@ -203,7 +211,7 @@ def _tri_info(pos, uv, tri_c, org, flag, good, wid, first):  # pragma: no cover
     mags = np.zeros(ng, np.float32)
     magt = np.zeros(ng, np.float32)
     gflag = np.empty(ng, np.int64)
-    for g in range(ng):
+    for g in numba.prange(ng):
         t = good[g]
         for k in range(3):
             tw[g, k] = wid[tri_c[t, k]]
@@ -362,14 +370,102 @@ def _eval_tspace(sel, nsel, mem, gflag, tw, rep, pos, first, n, ps, pt, mags, ma
     return ms, mt
 
 
-@numba.njit(cache=True)
-def _tspaces(nc, pos, nrm, face_start, org, vnum, good, tw, vos, vot, mags, magt, gflag, first, assigned,
-             grp_rep, grp_orient, grp_start, members, threshold_cos):  # pragma: no cover
-    """GenerateTSpaces: split each group into sub-groups (members whose projected derivatives agree within
-    the threshold, plus "group with anything" triangles and the other half of the same quad), evaluate
-    each distinct sub-group once, and write (or average, for a shared quad corner) every corner's space."""
-    f32 = np.float32
+@numba.njit(cache=True, parallel=True)
+def _subgroup_spaces(pos, nrm, org, good, tw, vos, vot, mags, magt, gflag, first, grp_rep, grp_start, members,
+                     threshold_cos, nblocks, out_s, out_t, out_ms, out_mt):  # pragma: no cover
+    """Phase A of GenerateTSpaces, in parallel over blocks of groups: for every group member (position q in
+    ``members``) the tangent space of its sub-group: members whose projected derivatives agree within the
+    threshold, "group with anything" triangles and the other half of its quad; each distinct sub-group is
+    evaluated once per group."""
     ngroups = grp_rep.shape[0]
+    kmax = 1
+    for gid in range(ngroups):
+        kmax = max(kmax, grp_start[gid + 1] - grp_start[gid])
+    for blk in numba.prange(nblocks):
+        n = np.empty(3, np.float32)
+        e1 = np.empty(3, np.float32)
+        e2 = np.empty(3, np.float32)
+        res_s = np.empty(3, np.float32)
+        res_t = np.empty(3, np.float32)
+        ps = np.empty((kmax, 3), np.float32)
+        pt = np.empty((kmax, 3), np.float32)
+        by_tri = np.empty(kmax, np.int64)
+        sel = np.empty(kmax, np.int64)
+        sub_sel = np.empty((kmax, kmax), np.int64)
+        sub_len = np.zeros(kmax, np.int64)
+        sub_s = np.empty((kmax, 3), np.float32)
+        sub_t = np.empty((kmax, 3), np.float32)
+        sub_ms = np.empty(kmax, np.float32)
+        sub_mt = np.empty(kmax, np.float32)
+        for gid in range(blk * ngroups // nblocks, (blk + 1) * ngroups // nblocks):
+            g0 = grp_start[gid]
+            k_ = grp_start[gid + 1] - g0
+            mem = members[g0:g0 + k_]
+            rep = grp_rep[gid]
+            for k in range(3):
+                n[k] = nrm[first[rep], k]
+            for m in range(k_):
+                _project(vos[mem[m]], n, ps[m])
+                _project(vot[mem[m]], n, pt[m])
+            for m in range(k_):  # insertion sort of the (few) members by triangle number
+                by_tri[m] = m
+                j = m
+                while j > 0 and mem[by_tri[j - 1]] > mem[by_tri[j]]:
+                    by_tri[j - 1], by_tri[j] = by_tri[j], by_tri[j - 1]
+                    j -= 1
+            nsub = 0
+            full = -1  # the sub-group holding every member (the usual case at 180 degrees)
+            for m in range(k_):
+                f = mem[m]
+                cnt = 0
+                for q in range(k_):  # in triangle order, so the selection comes out sorted
+                    m2 = by_tri[q]
+                    t = mem[m2]
+                    anyf = ((gflag[f] | gflag[t]) & GROUP_WITH_ANY) != 0
+                    cs = ps[m, 0] * ps[m2, 0] + ps[m, 1] * ps[m2, 1] + ps[m, 2] * ps[m2, 2]
+                    ct = pt[m, 0] * pt[m2, 0] + pt[m, 1] * pt[m2, 1] + pt[m, 2] * pt[m2, 2]
+                    if anyf or org[good[f]] == org[good[t]] or (cs > threshold_cos and ct > threshold_cos):
+                        sel[cnt] = m2
+                        cnt += 1
+                found = full if cnt == k_ else -1  # a selection of all members is always by_tri[:k_]
+                for s_ in range(nsub if found < 0 else 0):
+                    if sub_len[s_] == cnt:
+                        same = True
+                        for q in range(cnt):
+                            if sub_sel[s_, q] != sel[q]:
+                                same = False
+                                break
+                        if same:
+                            found = s_
+                            break
+                if found < 0:
+                    found = nsub
+                    nsub += 1
+                    sub_len[found] = cnt
+                    for q in range(cnt):
+                        sub_sel[found, q] = sel[q]
+                    ms, mt = _eval_tspace(sel, cnt, mem, gflag, tw, rep, pos, first, n, ps, pt, mags, magt,
+                                          res_s, res_t, e1, e2)
+                    for k in range(3):
+                        sub_s[found, k] = res_s[k]
+                        sub_t[found, k] = res_t[k]
+                    sub_ms[found] = ms
+                    sub_mt[found] = mt
+                    if cnt == k_:
+                        full = found
+                for k in range(3):
+                    out_s[g0 + m, k] = sub_s[found, k]
+                    out_t[g0 + m, k] = sub_t[found, k]
+                out_ms[g0 + m] = sub_ms[found]
+                out_mt[g0 + m] = sub_mt[found]
+
+
+@numba.njit(cache=True)
+def _write_spaces(nc, face_start, org, vnum, good, assigned, grp_orient, grp_start, members, sp_s, sp_t, sp_ms,
+                  sp_mt):  # pragma: no cover
+    """Phase B, in the reference's group order: write each member's space into its face corner, or
+    average it in (AvgTSpace) where the two halves of a quad share the corner."""
+    f32 = np.float32
     ts_os = np.zeros((nc, 3), np.float32)
     ts_ot = np.zeros((nc, 3), np.float32)
     ts_ms = np.ones(nc, np.float32)
@@ -378,108 +474,76 @@ def _tspaces(nc, pos, nrm, face_start, org, vnum, good, tw, vos, vot, mags, magt
     ts_ot[:, 1] = 1.0
     ts_cnt = np.zeros(nc, np.int64)
     ts_orient = np.zeros(nc, np.bool_)
-    kmax = 1
-    for gid in range(ngroups):
-        kmax = max(kmax, grp_start[gid + 1] - grp_start[gid])
-    n = np.empty(3, np.float32)
-    e1 = np.empty(3, np.float32)
-    e2 = np.empty(3, np.float32)
     res_s = np.empty(3, np.float32)
     res_t = np.empty(3, np.float32)
-    ps = np.empty((kmax, 3), np.float32)  # projected vOs, vOt of each member of the current group
-    pt = np.empty((kmax, 3), np.float32)
-    by_tri = np.empty(kmax, np.int64)  # member positions sorted by triangle number
-    sel = np.empty(kmax, np.int64)
-    sub_sel = np.empty((kmax, kmax), np.int64)
-    sub_len = np.zeros(kmax, np.int64)
-    sub_s = np.empty((kmax, 3), np.float32)
-    sub_t = np.empty((kmax, 3), np.float32)
-    sub_ms = np.empty(kmax, np.float32)
-    sub_mt = np.empty(kmax, np.float32)
-    for gid in range(ngroups):
-        g0 = grp_start[gid]
-        k_ = grp_start[gid + 1] - g0
-        mem = members[g0:g0 + k_]
-        rep = grp_rep[gid]
-        for k in range(3):
-            n[k] = nrm[first[rep], k]
-        for m in range(k_):
-            _project(vos[mem[m]], n, ps[m])
-            _project(vot[mem[m]], n, pt[m])
-        for m in range(k_):  # insertion sort of the (few) members by triangle number
-            by_tri[m] = m
-            j = m
-            while j > 0 and mem[by_tri[j - 1]] > mem[by_tri[j]]:
-                by_tri[j - 1], by_tri[j] = by_tri[j], by_tri[j - 1]
-                j -= 1
-        nsub = 0
-        full = -1  # the sub-group holding every member, once evaluated (the usual case at 180 degrees)
-        for m in range(k_):
-            f = mem[m]
-            cnt = 0
-            for q in range(k_):  # in triangle order, so the list comes out sorted
-                m2 = by_tri[q]
-                t = mem[m2]
-                anyf = ((gflag[f] | gflag[t]) & GROUP_WITH_ANY) != 0
-                cs = ps[m, 0] * ps[m2, 0] + ps[m, 1] * ps[m2, 1] + ps[m, 2] * ps[m2, 2]
-                ct = pt[m, 0] * pt[m2, 0] + pt[m, 1] * pt[m2, 1] + pt[m, 2] * pt[m2, 2]
-                if anyf or org[good[f]] == org[good[t]] or (cs > threshold_cos and ct > threshold_cos):
-                    sel[cnt] = m2
-                    cnt += 1
-            found = full if cnt == k_ else -1  # a selection of all members is always by_tri[:k_]
-            for s_ in range(nsub if found < 0 else 0):
-                if sub_len[s_] == cnt:
-                    same = True
-                    for q in range(cnt):
-                        if sub_sel[s_, q] != sel[q]:
-                            same = False
-                            break
-                    if same:
-                        found = s_
-                        break
-            if found < 0:
-                found = nsub
-                nsub += 1
-                sub_len[found] = cnt
-                for q in range(cnt):
-                    sub_sel[found, q] = sel[q]
-                ms, mt = _eval_tspace(sel, cnt, mem, gflag, tw, rep, pos, first, n, ps, pt, mags, magt,
-                                      res_s, res_t, e1, e2)
-                for k in range(3):
-                    sub_s[found, k] = res_s[k]
-                    sub_t[found, k] = res_t[k]
-                sub_ms[found] = ms
-                sub_mt[found] = mt
-                if cnt == k_:
-                    full = found
+    for gid in range(grp_orient.shape[0]):
+        for q in range(grp_start[gid], grp_start[gid + 1]):
+            f = members[q]
             i = 0 if assigned[f, 0] == gid else (1 if assigned[f, 1] == gid else 2)
             slot = face_start[org[good[f]]] + vnum[good[f], i]
-            if ts_cnt[slot] == 1:  # AvgTSpace: the corner is shared by both halves of a quad
-                same = (ts_ms[slot] == sub_ms[found] and ts_mt[slot] == sub_mt[found]
-                        and ts_os[slot, 0] == sub_s[found, 0] and ts_os[slot, 1] == sub_s[found, 1]
-                        and ts_os[slot, 2] == sub_s[found, 2] and ts_ot[slot, 0] == sub_t[found, 0]
-                        and ts_ot[slot, 1] == sub_t[found, 1] and ts_ot[slot, 2] == sub_t[found, 2])
+            if ts_cnt[slot] == 1:
+                same = (ts_ms[slot] == sp_ms[q] and ts_mt[slot] == sp_mt[q]
+                        and ts_os[slot, 0] == sp_s[q, 0] and ts_os[slot, 1] == sp_s[q, 1]
+                        and ts_os[slot, 2] == sp_s[q, 2] and ts_ot[slot, 0] == sp_t[q, 0]
+                        and ts_ot[slot, 1] == sp_t[q, 1] and ts_ot[slot, 2] == sp_t[q, 2])
                 if not same:
                     for k in range(3):
-                        res_s[k] = ts_os[slot, k] + sub_s[found, k]
-                        res_t[k] = ts_ot[slot, k] + sub_t[found, k]
+                        res_s[k] = ts_os[slot, k] + sp_s[q, k]
+                        res_t[k] = ts_ot[slot, k] + sp_t[q, k]
                     _normalize_if(res_s)
                     _normalize_if(res_t)
                     for k in range(3):
                         ts_os[slot, k] = res_s[k]
                         ts_ot[slot, k] = res_t[k]
-                    ts_ms[slot] = f32(0.5) * (ts_ms[slot] + sub_ms[found])
-                    ts_mt[slot] = f32(0.5) * (ts_mt[slot] + sub_mt[found])
+                    ts_ms[slot] = f32(0.5) * (ts_ms[slot] + sp_ms[q])
+                    ts_mt[slot] = f32(0.5) * (ts_mt[slot] + sp_mt[q])
                 ts_cnt[slot] = 2
             else:
                 for k in range(3):
-                    ts_os[slot, k] = sub_s[found, k]
-                    ts_ot[slot, k] = sub_t[found, k]
-                ts_ms[slot] = sub_ms[found]
-                ts_mt[slot] = sub_mt[found]
+                    ts_os[slot, k] = sp_s[q, k]
+                    ts_ot[slot, k] = sp_t[q, k]
+                ts_ms[slot] = sp_ms[q]
+                ts_mt[slot] = sp_mt[q]
                 ts_cnt[slot] = 1
             ts_orient[slot] = grp_orient[gid]
     return ts_os, ts_orient
+
+
+@numba.njit(cache=True, parallel=True)
+def _write_spaces_disjoint(nc, face_start, org, vnum, good, assigned, grp_orient, grp_start, members, sp_s,
+                           sp_t):  # pragma: no cover
+    """Phase B for meshes of triangles only: every face corner belongs to exactly one group, so the writes
+    are disjoint (no quad corner to average) and can run in parallel."""
+    ts_os = np.zeros((nc, 3), np.float32)
+    ts_os[:, 0] = 1.0
+    ts_orient = np.zeros(nc, np.bool_)
+    for gid in numba.prange(grp_orient.shape[0]):
+        for q in range(grp_start[gid], grp_start[gid + 1]):
+            f = members[q]
+            i = 0 if assigned[f, 0] == gid else (1 if assigned[f, 1] == gid else 2)
+            slot = face_start[org[good[f]]] + vnum[good[f], i]
+            for k in range(3):
+                ts_os[slot, k] = sp_s[q, k]
+            ts_orient[slot] = grp_orient[gid]
+    return ts_os, ts_orient
+
+
+def _tspaces(nc, pos, nrm, face_start, org, vnum, good, tw, vos, vot, mags, magt, gflag, first, assigned,
+             grp_rep, grp_orient, grp_start, members, threshold_cos):  # pragma: no cover
+    """GenerateTSpaces: sub-group spaces in parallel (phase A), then written in group order (phase B)."""
+    nm = grp_start[-1] if len(grp_start) else 0
+    sp_s = np.empty((nm, 3), np.float32)
+    sp_t = np.empty((nm, 3), np.float32)
+    sp_ms = np.empty(nm, np.float32)
+    sp_mt = np.empty(nm, np.float32)
+    nblocks = max(1, min(len(grp_rep), 8 * numba.get_num_threads()))
+    _subgroup_spaces(pos, nrm, org, good, tw, vos, vot, mags, magt, gflag, first, grp_rep, grp_start, members,
+                     threshold_cos, nblocks, sp_s, sp_t, sp_ms, sp_mt)
+    if len(org) == 0 or org[-1] == len(org) - 1:  # one triangle per face: no quads, no shared corners
+        return _write_spaces_disjoint(nc, face_start, org, vnum, good, assigned, grp_orient, grp_start, members[:nm],
+                                      sp_s, sp_t)
+    return _write_spaces(nc, face_start, org, vnum, good, assigned, grp_orient, grp_start, members[:nm], sp_s, sp_t,
+                         sp_ms, sp_mt)
 
 
 @numba.njit(cache=True)
