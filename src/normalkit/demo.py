@@ -154,6 +154,40 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
          "The frame as colours (x, y, z -> r, g, b): the tangent follows u around the sphere, the bitangent points "
          "to the image top (north), and the mapped normal carries the rocks.")
 
+    say("baking: a high-poly panel onto two triangles")
+    from .bake import bake_normals
+    from .bake.examples import panel_pair
+    from .mesh import Mesh
+    from .scene import ImageData, Instance, Material, Scene, TextureRef
+    from .tangents import compute_tangents
+
+    high, low = panel_pair(resolution=256)
+    low, _ = compute_tangents(low)
+    baked = bake_normals(high, low, size=size, extrusion=0.1, max_distance=0.1)
+    write_normal_map(out_dir / "panel_baked_normal.png", baked.normals, overwrite=True)
+    grey = Material(name="steel", base_color=(0.55, 0.56, 0.6, 1.0))
+
+    def one(mesh: Mesh, mat: Material, images: list[ImageData]) -> Scene:
+        return Scene(instances=[Instance(mesh.with_(material=0), np.eye(4))], materials=[mat], images=images)
+
+    from .codec import encode
+
+    mapped = one(low, Material(name="steel", base_color=grey.base_color, normal_texture=TextureRef(0)),
+                 [ImageData(b"", "", "baked", encode(baked.normals))])
+    view = Camera(eye=(1.6, -1.5, 2.2), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0))
+    lt = [Light(vector=(-0.5, 0.8, 0.7))]
+    hi_img = r.render(one(high, grey, []), RenderSettings(size=(380, 320), camera=view, lights=lt,
+                                                          shading="vertex")).pixels
+    lo_img = r.render(mapped, RenderSettings(size=(380, 320), camera=view, lights=lt)).pixels
+    bare = r.render(one(low, grey, []), RenderSettings(size=(380, 320), camera=view, lights=lt)).pixels
+    save("bake_high_vs_low.png", _side_by_side(_label(hi_img, f"high-poly: {len(high.faces)} triangles"),
+                                               _label(lo_img, f"low-poly + baked map: {len(low.faces)} triangles"),
+                                               _label(bare, f"low-poly alone: {len(low.faces)} triangles")),
+         "Making normal maps", "Rendered from a high-poly version, applied to the low-poly: the bolts and grooves "
+         "of a panel of many triangles, baked into the normal map of two (middle), shade like the original (left).")
+    figures.append(("Making normal maps", "panel_baked_normal.png",
+                    f"The baked tangent-space map ({size}x{size}, {baked.report.misses} misses)."))
+
     # -------------------------------------------------------------- contact sheet
     index = out_dir / "index.html"
     sections: dict[str, list[str]] = {}
