@@ -9,8 +9,6 @@ import numpy as np
 from normalkit.codec import encode
 from normalkit.generate import normals_from_height
 from normalkit.io import write_image
-from normalkit.shading import shade_plane
-from normalkit.textures import bricks, rocks
 
 OUT = Path(__file__).parent / "img"
 
@@ -28,14 +26,16 @@ def main() -> None:
     gap = np.full((gl.shape[0], 8, 3), 255, np.uint8)
     write_image(OUT / "dome_opengl_directx.png", np.concatenate([gl, gap, dx], axis=1), compression=9,
                 overwrite=True)
-    rows = []
-    light = np.array([-0.57, 0.57, 0.59], np.float32)
-    for (albedo, height), k in ((rocks(256), 16.0), (bricks(256), 4.0)):
-        n = normals_from_height(height, strength=k)
-        flat = np.zeros_like(n)
-        flat[..., 2] = 1
-        rows.append(np.concatenate([shade_plane(flat, albedo, light), shade_plane(n, albedo, light)], axis=1))
-    write_image(OUT / "demo_flat_vs_mapped.png", np.concatenate(rows, axis=0), compression=9, overwrite=True)
+    # the README's 3D figures come from the demo itself
+    import shutil
+    import tempfile
+
+    from normalkit.demo import run_demo
+
+    with tempfile.TemporaryDirectory() as d:
+        run_demo(Path(d), size=512)
+        for name in ("sphere_flat_vs_mapped.png", "bake_high_vs_low.png"):
+            shutil.copyfile(Path(d) / name, OUT / name)
 
 
 if __name__ == "__main__":
