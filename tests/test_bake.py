@@ -183,3 +183,46 @@ def test_cli_bake_with_verify_and_report(tmp_path):
     assert run("bake", "--high", str(hp), "--low", str(lp), "-o", str(npy), "--size", "32")[0] == 0
     a = np.load(npy)
     assert a.shape == (32, 32, 3) and a.dtype == np.float32
+
+
+def test_directx_output_negates_green_only(sphere_bake):
+    high, low, kw, res = sphere_bake
+    dx = bake_normals(high, low, size=64, y="directx", **kw)
+    gl = bake_normals(high, low, size=64, **kw)
+    assert np.allclose(dx.normals[..., 1], -gl.normals[..., 1])
+    assert np.allclose(dx.normals[..., ::2], gl.normals[..., ::2])
+
+
+def test_cli_bakes_several_high_files_onto_a_low_poly_of_several_primitives(tmp_path):
+    """The high-poly in two files (two halves of the bumpy sphere); the low-poly in one file with two
+    primitives, one moved by its node: all placed in world space before the bake."""
+    from normalkit.io import write_gltf
+    from normalkit.mesh import merge
+    from normalkit.scene import Instance, Scene
+
+    from .test_cli import run
+
+    high, low = bumpy_sphere_pair(subdivisions=5)
+    centre_z = high.positions[high.faces].mean(axis=1)[:, 2]
+    halves = [high.with_(faces=high.faces[centre_z >= 0]), high.with_(faces=high.faces[centre_z < 0])]
+    for i, part in enumerate(halves):
+        write_gltf(tmp_path / f"high{i}.glb", Scene(instances=[Instance(part, np.eye(4))]))
+    low, _ = compute_tangents(low)
+    top = low.faces[low.positions[low.faces].mean(axis=1)[:, 1] >= 0]
+    bottom = low.faces[low.positions[low.faces].mean(axis=1)[:, 1] < 0]
+    shifted = low.with_(positions=low.positions + np.float32([0, 0, 5]))
+    move_back = np.eye(4)
+    move_back[2, 3] = -5.0
+    scene = Scene(instances=[Instance(low.with_(faces=top), np.eye(4)), Instance(shifted.with_(faces=bottom),
+                                                                                 move_back)])
+    write_gltf(tmp_path / "low.glb", scene)
+    out = tmp_path / "n.npy"
+    code, text, err = run("bake", "--high", str(tmp_path / "high0.glb"), str(tmp_path / "high1.glb"), "--low",
+                          str(tmp_path / "low.glb"), "-o", str(out), "--size", "128", "--extrusion", "0.1",
+                          "--max-distance", "0.2", "--verify", "--verify-points", "20000")
+    assert code == 0, err
+    assert "0 misses" in text
+    whole = bake_normals(merge(halves), low, size=128, extrusion=0.1, max_distance=0.2)
+    a = np.load(out)
+    both = whole.inside
+    assert np.median(np.abs(a[both] - whole.normals[both])) < 1e-4

@@ -172,13 +172,13 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
 
     from .codec import encode
 
-    mapped = one(low, Material(name="steel", base_color=grey.base_color, normal_texture=TextureRef(0)),
+    panel = one(low, Material(name="steel", base_color=grey.base_color, normal_texture=TextureRef(0)),
                  [ImageData(b"", "", "baked", encode(baked.normals))])
     view = Camera(eye=(1.6, -1.5, 2.2), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0))
     lt = [Light(vector=(-0.5, 0.8, 0.7))]
     hi_img = r.render(one(high, grey, []), RenderSettings(size=(380, 320), camera=view, lights=lt,
                                                           shading="vertex")).pixels
-    lo_img = r.render(mapped, RenderSettings(size=(380, 320), camera=view, lights=lt)).pixels
+    lo_img = r.render(panel, RenderSettings(size=(380, 320), camera=view, lights=lt)).pixels
     bare = r.render(one(low, grey, []), RenderSettings(size=(380, 320), camera=view, lights=lt)).pixels
     save("bake_high_vs_low.png", _side_by_side(_label(hi_img, f"high-poly: {len(high.faces)} triangles"),
                                                _label(lo_img, f"low-poly + baked map: {len(low.faces)} triangles"),

@@ -193,6 +193,7 @@ def bake_normals(
     padding: int = 16,
     space: str = "tangent",
     frame: str = "mikktspace",
+    y: str = "opengl",
     progress: IO[str] | None = None,
 ) -> BakeResult:
     """Bake the high-poly's normals into the low-poly's UV layout (UV set 0).
@@ -204,8 +205,12 @@ def bake_normals(
     outward, then take the nearest high-poly point, and are reported. ``space='tangent'`` stores the exact
     inverse of the renderer's frame rule ``frame``; ``'object'`` stores the object-space normal. ``samples``
     jittered samples per texel are averaged; uncovered texels take the nearest covered value up to
-    ``padding`` texels away. The result is Y+ (write it with ``y=`` for DirectX).
+    ``padding`` texels away. ``y`` is the green convention of the returned map ('opengl', Y+, is normalkit's
+    own; 'directx' negates Y). ``progress`` (a stream) shows a progress bar of the rays.
     """
+    from ..conventions import parse_green
+
+    y_sign = parse_green(y).y_sign
     w, h = check_inputs(low, size, samples, padding, space, frame, extrusion, max_distance, cage)
     extrusion, max_distance = default_distances(low, extrusion, max_distance)
     seconds: dict[str, float] = {}
@@ -292,6 +297,8 @@ def bake_normals(
     if counts["nearest"]:
         notes.append(f"{counts['nearest']} texel(s) saw no high-poly surface along their rays (raise max_distance or "
                      "extrusion): filled from the nearest high-poly point, marked in the miss mask")
+    if y_sign < 0 and space == "tangent":
+        normals[..., 1] *= -1.0
     report = BakeReport((w, h), int(covered.sum()), n_inside, int(miss.sum()), counts, share, extrusion, max_distance,
                         samples, {k: round(v, 3) for k, v in seconds.items()}, notes)
     return BakeResult(normals, covered, inside_any, miss, report)
