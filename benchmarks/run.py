@@ -100,12 +100,12 @@ def _peak_rss_mb(cmd: list[str]) -> float:
 def bench_tangents(size: int, repeat: int, mikktspace_dir: Path | None = None) -> None:
     """1M-triangle UV sphere: Lengyel and MikkTSpace, beside the reference mikktspace.c (if its source
     folder is given: --mikktspace-dir) and Blender's calc_tangents (if blender is on PATH)."""
+    from normalkit.conventions import mikktspace_uv
     from normalkit.mesh import uv_sphere
     from normalkit.tangents import compute_tangents, lengyel_tangents, mikktspace_indexed
 
     m = uv_sphere(500, 1000)
-    uv = m.uvs[0].copy()
-    uv[:, 1] = 1 - uv[:, 1]
+    uv = mikktspace_uv(m.uvs[0])
     n = len(m.faces)
     lengyel = median_time(lambda: lengyel_tangents(m.positions, m.normals, m.uvs[0], m.faces), repeat)
     mikk = median_time(lambda: mikktspace_indexed(m.positions, m.normals, uv, m.faces), repeat)

@@ -193,3 +193,23 @@ def test_bad_settings_are_named(renderer):
         with pytest.raises(NormalkitError, match=word):
             renderer.render(sc, render.RenderSettings(**kw))
 
+
+
+def test_glsl_lighting_equals_its_numpy_twin(renderer):
+    """shaders/lighting.glsl and normalkit.shading.blinn_phong are the same equations: a plane facing a
+    far orthographic camera (view along +Z), lit by one directional light, one colour everywhere."""
+    from normalkit.mesh import plane
+    from normalkit.shading import blinn_phong, linear_to_srgb
+
+    base = (0.6, 0.45, 0.3, 1.0)
+    sc = Scene(instances=[Instance(plane(2, 2).with_(material=0), np.eye(4))],
+               materials=[Material(base_color=base)])
+    light = (-0.3, 0.5, 0.8)
+    s = render.RenderSettings(size=(32, 32), camera=render.Camera(eye=(0, 0, 1e4), ortho=0.5, near=1.0, far=2e4),
+                              lights=[render.Light(vector=light)], ambient=0.07, specular=0.4, shininess=20.0,
+                              samples=1)
+    got = renderer.render(sc, s).pixels[16, 16, :3].astype(float)
+    lin = blinn_phong(np.float32([[0, 0, 1]]), np.float32([base[:3]]), np.array(light), np.array([0, 0, 1.0]),
+                      ambient=0.07, specular=0.4, shininess=20.0)
+    want = np.round(linear_to_srgb(lin)[0] * 255)
+    assert np.abs(got - want).max() <= 1

@@ -3,6 +3,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from normalkit.conventions import mikktspace_uv
 from normalkit.errors import NormalkitError
 from normalkit.mesh import Mesh, cube, plane, uv_sphere
 from normalkit.tangents import compute_tangents, lengyel_tangents, mikktspace_corners, mikktspace_indexed
@@ -41,8 +42,7 @@ def test_matches_npm_wasm_build_on_a_fresh_mesh():
     f = m.faces[rng.permutation(len(m.faces))].reshape(-1)
     p = (m.positions + rng.normal(scale=0.02, size=m.positions.shape))[f].astype(np.float32)
     n = m.normals[f]
-    uv = m.uvs[0][f].copy()
-    uv[:, 1] = 1 - uv[:, 1]
+    uv = mikktspace_uv(m.uvs[0][f])
     script = ("const {generateTangents}=require('mikktspace');const a=JSON.parse(require('fs').readFileSync(0));"
               "process.stdout.write(JSON.stringify(Array.from(generateTangents(new Float32Array(a.p),"
               "new Float32Array(a.n),new Float32Array(a.uv)))));")
@@ -58,9 +58,7 @@ def test_reproduces_the_tangents_of_normal_tangent_mirror_test(assets):
     from normalkit.io import load_scene
 
     m = load_scene(assets / "gltf" / "NormalTangentMirrorTest.glb").instances[0].mesh
-    uv = m.uvs[0].copy()
-    uv[:, 1] = 1 - uv[:, 1]  # GUIDE §2: MikkTSpace is fed v' = 1 - v
-    ours, _ = mikktspace_indexed(m.positions, m.normals, uv, m.faces)
+    ours, _ = mikktspace_indexed(m.positions, m.normals, mikktspace_uv(m.uvs[0]), m.faces)  # v' = 1 - v
     ref = m.tangents[m.faces.reshape(-1)]
     assert angle_deg(ours[:, :3], ref[:, :3]).max() <= 0.05
     assert (ours[:, 3] == ref[:, 3]).all() and (ref[:, 3] < 0).any()
@@ -80,8 +78,7 @@ def test_does_not_depend_on_face_order():
 
 def test_indexed_equals_unindexed():
     m = uv_sphere(7, 13)
-    uv = m.uvs[0].copy()
-    uv[:, 1] = 1 - uv[:, 1]
+    uv = mikktspace_uv(m.uvs[0])
     f = m.faces.reshape(-1)
     a, _ = mikktspace_indexed(m.positions, m.normals, uv, m.faces)
     b, _ = mikktspace_corners(m.positions[f], m.normals[f], uv[f])

@@ -274,7 +274,8 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 
 def load_render_scene(name: str, *, uv_scale: float = 1.0, log: IO[str] | None = None):
-    """A built-in scene by name, or a mesh file with tangents computed where missing (and said so)."""
+    """A built-in scene by name, or a mesh file with tangents computed where missing (and said so).
+    ``uv_scale`` makes the built-in walls that many times longer."""
     from . import scenes
 
     if name in scenes.BUILTIN:
@@ -316,13 +317,10 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
     from .io._atomic import check_writable
 
     check_writable(args.output, overwrite=args.force)  # fail before the (slow) render
-    scene, cam = load_render_scene(args.scene, uv_scale=args.uv_scale if args.scene != "brick-wall" else 1.0,
-                                   log=err)
-    if args.scene == "brick-wall" and args.uv_scale != 1.0:
-        from . import scenes
 
-        scene = scenes.brick_wall(uv_scale=args.uv_scale)
-    elif args.uv_scale != 1.0:
+    walls = ("brick-wall", "brick-wall-geometry")  # a longer wall: the scene itself grows (see scenes.builtin)
+    scene, cam = load_render_scene(args.scene, uv_scale=args.uv_scale, log=err)
+    if args.uv_scale != 1.0 and args.scene not in walls:  # elsewhere the textures repeat
         for mat in scene.materials:
             for ref in (mat.normal_texture, mat.base_color_texture):
                 if ref is not None:

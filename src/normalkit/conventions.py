@@ -54,6 +54,14 @@ def parse_green(value: str | GreenChannel, *, name: str = "y") -> GreenChannel:
     return aliases[key]
 
 
-def gltf_v_to_tangent_v(v: float) -> float:
-    """glTF stores V downward from the image top; tangent space wants V toward the image top."""
-    return 1.0 - v
+def mikktspace_uv(uv):
+    """glTF UVs (n, 2) as MikkTSpace is fed them (GUIDE §2): (u, 1 - v), V toward the image top.
+
+    glTF's v grows downward from the image top, while the tangent-space V axis (the map's +Y) points up
+    the image; MikkTSpace keeps its sign, and that reproduces the TANGENT of glTF sample assets.
+    """
+    import numpy as np
+
+    out = np.array(uv, dtype=np.float32)
+    out[:, 1] = 1.0 - out[:, 1]
+    return out

@@ -290,8 +290,6 @@ class _Blob:
 
 def _copy_accessor(src_reader: _Reader | None, src_doc, index: int, blob: _Blob) -> int:
     """Copy an accessor that is not vertex data (skins, animations) into the new buffer, decoded."""
-    import pygltflib
-
     a = src_doc.accessors[index]
     data = src_reader.accessor(index, f"accessors[{index}]") if src_reader else None
     if data is None:
@@ -306,7 +304,6 @@ def _copy_accessor(src_reader: _Reader | None, src_doc, index: int, blob: _Blob)
         raw = data.astype(np.float32)
     new.bufferView = blob.view(np.ascontiguousarray(raw).tobytes())
     blob.doc.accessors.append(new)
-    _ = pygltflib
     return len(blob.doc.accessors) - 1
 
 

@@ -237,8 +237,8 @@ class Renderer:
         mat = scene.materials[mesh.material] if mesh.material is not None and mesh.material < len(scene.materials) \
             else Material()
         defines = []
-        has_map = mat.normal_texture is not None and s.shading in ("normal-mapped", "world-space") or \
-            (mat.normal_texture is not None and s.aov == "normal-map")
+        has_map = mat.normal_texture is not None and (s.shading in ("normal-mapped", "world-space")
+                                                      or s.aov == "normal-map")
         if has_map:
             defines.append("HAS_NORMAL_MAP")
         if mat.base_color_texture is not None and s.aov is None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..conventions import mikktspace_uv
 from ..errors import NormalkitError
 from ..mesh import Mesh, vertex_normals
 from .lengyel import lengyel_tangents
@@ -65,9 +66,7 @@ def compute_tangents(mesh: Mesh, *, method: str = "mikktspace", uv_set: int = 0)
         degenerate = int(_degenerate_uv_count(mesh))
         negative = int((tangents[mesh.faces][..., 3] < 0).sum())
     else:
-        mikk_uv = uv.copy()
-        mikk_uv[:, 1] = 1.0 - mikk_uv[:, 1]  # glTF V points down; MikkTSpace's V points to the image top
-        corner_t, degenerate = mikktspace_indexed(mesh.positions, mesh.normals, mikk_uv, mesh.faces)
+        corner_t, degenerate = mikktspace_indexed(mesh.positions, mesh.normals, mikktspace_uv(uv), mesh.faces)
         replaced = _make_unit(corner_t, mesh.normals[mesh.faces.reshape(-1)])
         if replaced:
             notes.append(f"{replaced} corner(s) had no UV area around them: zero tangent replaced by a unit one")

@@ -265,6 +265,21 @@ def _tri_info(pos, uv, tri_c, org, flag, good, wid, first):  # pragma: no cover
     return tw, vos, vot, mags, magt, gflag
 
 
+@numba.njit(inline="always", cache=True)
+def _push_neighbours(nbr, t, k, stack, sp):  # pragma: no cover
+    """AssignRecur visits the neighbour across edge k ("left") before the one across edge k - 1 ("right"):
+    on a stack, push right first. Returns the new stack size."""
+    right = nbr[t, (k + 2) % 3]
+    if right >= 0:
+        stack[sp] = right
+        sp += 1
+    left = nbr[t, k]
+    if left >= 0:
+        stack[sp] = left
+        sp += 1
+    return sp
+
+
 @numba.njit(cache=True)
 def _groups(tw, gflag, nbr):  # pragma: no cover
     """Build4RuleGroups: (assigned group per corner, group vertex, orientation, member offsets, members)."""
@@ -293,15 +308,7 @@ def _groups(tw, gflag, nbr):  # pragma: no cover
             members[nmem] = f
             nmem += 1
             assigned[f, i] = gid
-            sp = 0
-            r = nbr[f, (i + 2) % 3]
-            if r >= 0:
-                stack[sp] = r
-                sp += 1
-            left = nbr[f, i]
-            if left >= 0:
-                stack[sp] = left
-                sp += 1
+            sp = _push_neighbours(nbr, f, i, stack, 0)
             while sp > 0:
                 sp -= 1
                 t = stack[sp]
@@ -316,14 +323,7 @@ def _groups(tw, gflag, nbr):  # pragma: no cover
                 members[nmem] = t
                 nmem += 1
                 assigned[t, k] = gid
-                r = nbr[t, (k + 2) % 3]
-                if r >= 0:
-                    stack[sp] = r
-                    sp += 1
-                left = nbr[t, k]
-                if left >= 0:
-                    stack[sp] = left
-                    sp += 1
+                sp = _push_neighbours(nbr, t, k, stack, sp)
     grp_start[ngroups] = nmem
     return assigned, grp_rep[:ngroups], grp_orient[:ngroups], grp_start[:ngroups + 1], members
 

@@ -23,7 +23,7 @@ def _lengyel_kernel(p, n, uv, faces, out):  # pragma: no cover - compiled
         i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
         x1 = np.float64(uv[i1, 0]) - uv[i0, 0]
         x2 = np.float64(uv[i2, 0]) - uv[i0, 0]
-        y1 = -(np.float64(uv[i1, 1]) - uv[i0, 1])  # v' = 1 - v
+        y1 = -(np.float64(uv[i1, 1]) - uv[i0, 1])  # differences of v' = 1 - v (conventions.mikktspace_uv)
         y2 = -(np.float64(uv[i2, 1]) - uv[i0, 1])
         det = x1 * y2 - x2 * y1
         if abs(det) < 1e-20:
