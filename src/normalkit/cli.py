@@ -451,6 +451,29 @@ def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
     return 0
 
 
+def cmd_studio(args, out: IO[str], err: IO[str]) -> int:
+    from .web.server import Studio, make_server
+
+    image = None
+    if args.image:
+        from .io import read_image
+
+        image = read_image(args.image).pixels
+    studio = Studio(image, name=Path(args.image).name if args.image else "upload")
+    server = make_server(studio, host=args.host, port=args.port)
+    host, port = server.server_address[:2]
+    host = host.decode() if isinstance(host, bytes) else host
+    print(f"normalkit studio on http://{host}:{port}/ (Ctrl-C to stop)", file=out, flush=True)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()
+        studio.close()
+    return 0
+
+
 def cmd_demo(args, out: IO[str], err: IO[str]) -> int:
     from .demo import run_demo
 
@@ -589,6 +612,12 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--verify-points", type=int, default=1_000_000, metavar="N")
     k.add_argument("--force", action="store_true")
     k.set_defaults(func=cmd_bake)
+
+    st = sub.add_parser("studio", help="live preview of normal-map generation in the browser")
+    st.add_argument("image", nargs="?", help="an image to start with (rocks and bricks are built in)")
+    st.add_argument("--host", default="127.0.0.1", help="address to listen on (default: this machine only)")
+    st.add_argument("--port", type=int, default=8765)
+    st.set_defaults(func=cmd_studio)
 
     d = sub.add_parser("demo", help="the lecture's figures, on built-in content")
     d.add_argument("-o", "--output", default="demo-out", help="folder (default demo-out)")

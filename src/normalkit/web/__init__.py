@@ -1,0 +1,1 @@
+"""The studio: a live preview of normal-map generation in the browser (``normalkit studio``)."""
