@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import threading
 from http import HTTPStatus
-from typing import Any
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
+from typing import Any
 from urllib.parse import parse_qs, urlparse
 
 import numpy as np
