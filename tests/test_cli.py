@@ -39,7 +39,9 @@ def test_generate_then_check(tmp_path, height_png):
 def test_generate_directx_16_bit_and_float_outputs(tmp_path, height_png):
     assert run("generate", str(height_png), "-o", str(tmp_path / "d.png"), "--y", "directx", "--bits", "16",
                "--strength", "8")[0] == 0
-    assert np.asarray(PILImage.open(tmp_path / "d.png")).dtype != np.uint8 or True
+    from normalkit.io import read_image
+
+    assert read_image(tmp_path / "d.png").pixels.dtype == np.uint16
     code, text, _ = run("check", str(tmp_path / "d.png"), "--json")
     assert json.loads(text)["convention"] == "directx"
     assert run("generate", str(height_png), "-o", str(tmp_path / "n.npy"), "--kernel", "scharr")[0] == 0

@@ -50,6 +50,19 @@ def _project(src, n, out):  # pragma: no cover - out = normalize_if(src - n * do
     _normalize_if(out)
 
 
+@numba.njit(inline="always", cache=True)
+def _diagonals2(attr, row, o, ncomp):  # pragma: no cover
+    """Squared lengths of a quad's diagonals 0-2 and 1-3 in ``attr`` (float32, like the reference)."""
+    d02 = np.float32(0.0)
+    d13 = np.float32(0.0)
+    for c in range(ncomp):
+        a = attr[row[o + 2], c] - attr[row[o], c]
+        b = attr[row[o + 3], c] - attr[row[o + 1], c]
+        d02 += a * a
+        d13 += b * b
+    return d02, d13
+
+
 @numba.njit(cache=True)
 def _split_faces(face_start, face_size, uv, pos, row):  # pragma: no cover
     """Triangles (corner indices), their original face, local corner numbers (vert_num)."""
@@ -70,25 +83,13 @@ def _split_faces(face_start, face_size, uv, pos, row):  # pragma: no cover
             org[t] = f
             t += 1
             continue
-        d02 = np.float32(0.0)
-        d13 = np.float32(0.0)
-        for c in range(2):
-            a = uv[row[o + 2], c] - uv[row[o], c]
-            b = uv[row[o + 3], c] - uv[row[o + 1], c]
-            d02 += a * a
-            d13 += b * b
-        if d02 < d13:
+        d02, d13 = _diagonals2(uv, row, o, 2)
+        if d02 < d13:  # split along the shorter diagonal in UV space, then in position space
             diag02 = True
         elif d13 < d02:
             diag02 = False
         else:
-            p02 = np.float32(0.0)
-            p13 = np.float32(0.0)
-            for c in range(3):
-                a = pos[row[o + 2], c] - pos[row[o], c]
-                b = pos[row[o + 3], c] - pos[row[o + 1], c]
-                p02 += a * a
-                p13 += b * b
+            p02, p13 = _diagonals2(pos, row, o, 3)
             diag02 = not (p13 < p02)
         la = (0, 1, 2) if diag02 else (0, 1, 3)
         lb = (0, 2, 3) if diag02 else (1, 2, 3)
