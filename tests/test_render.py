@@ -213,3 +213,37 @@ def test_glsl_lighting_equals_its_numpy_twin(renderer):
                       ambient=0.07, specular=0.4, shininess=20.0)
     want = np.round(linear_to_srgb(lin)[0] * 255)
     assert np.abs(got - want).max() <= 1
+
+
+def test_replacing_an_image_or_mesh_of_a_scene_is_seen(renderer):
+    """The renderer caches GPU resources per object: a scene whose image or mesh is replaced by another
+    object must render with the new one (not with what an old index or a reused id pointed to)."""
+    sc = scenes.brick_wall(size=64)
+    s = render.RenderSettings(size=(48, 48), camera=render.Camera(eye=(0, 0, 3), ortho=1.2), aov="normal-map")
+    before = renderer.render(sc, s).pixels
+    flat = np.zeros((4, 4, 3), np.uint8)
+    flat[...] = (128, 128, 255)
+    sc.images[1] = ImageData(b"", "", "flat", flat)  # same index, a new image
+    after = renderer.render(sc, s).pixels
+    assert not np.array_equal(before, after) and np.allclose(after[after[..., 3] > 0, 2], 1.0, atol=1e-5)
+    sc.instances[0].mesh = sc.instances[0].mesh.with_(uvs=[sc.instances[0].mesh.uvs[0] * 0.0 + 0.25])
+    s.aov = "uv"
+    uv = renderer.render(sc, s)
+    assert np.allclose(uv.pixels[uv.mask, :2], 0.25)
+
+
+def test_a_new_scene_never_reuses_the_previous_scenes_buffers(renderer):
+    """Scenes made and dropped one after another (their ids may be reused) each render as themselves."""
+    import gc
+
+    s = render.RenderSettings(size=(48, 48), camera=render.Camera(eye=(0, 0, 3), ortho=1.2), aov="uv")
+    want = {}
+    for name in ("brick-wall", "cube"):
+        want[name] = renderer.render(scenes.builtin(name, size=64), s).pixels
+        renderer._forget(None)
+    for _ in range(6):
+        for name in ("brick-wall", "cube"):
+            sc = scenes.builtin(name, size=64)
+            assert np.array_equal(renderer.render(sc, s).pixels, want[name])
+            del sc
+            gc.collect()

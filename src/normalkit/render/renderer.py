@@ -99,27 +99,36 @@ class Renderer:
     def __init__(self, ctx=None):
         self.ctx = ctx if ctx is not None else create_context()
         self.programs = ProgramCache(self.ctx)
-        self._cache_key: int | None = None
-        self._meshes: dict[tuple[int, int], Any] = {}  # (mesh, program) -> (vertex array, buffers)
-        self._textures: dict[tuple[int, str], Any] = {}
+        # GPU resources of the scene drawn last. The entries hold the Python objects themselves: keyed by
+        # id() alone, a new object could reuse a collected one's id and be drawn with its stale buffers.
+        self._scene: Scene | None = None
+        self._meshes: dict[tuple[int, int], Any] = {}  # (id(mesh), id(program)) -> (mesh, program, vao, buffers)
+        self._textures: dict[tuple[int, str], Any] = {}  # (id(image), kind) -> (image, texture)
 
     @property
     def info(self) -> str:
         return f"{self.ctx.info['GL_RENDERER']} / OpenGL {self.ctx.info['GL_VERSION']}"
 
     # ------------------------------------------------------------ resources
-    def _forget(self, scene: Scene) -> None:
-        if self._cache_key != id(scene):
-            for vao, bufs in self._meshes.values():
-                vao.release()
-                for b in bufs:
-                    b.release()
-            for tex in self._textures.values():
-                tex.release()
-            self._meshes, self._textures, self._cache_key = {}, {}, id(scene)
+    def _forget(self, scene: Scene | None) -> None:
+        """Release the cached GPU resources unless ``scene`` is the very scene they belong to."""
+        if scene is not None and scene is self._scene:
+            return
+        for _, _, vao, bufs in self._meshes.values():
+            vao.release()
+            for b in bufs:
+                b.release()
+        for _, tex in self._textures.values():
+            tex.release()
+        self._meshes, self._textures, self._scene = {}, {}, scene
 
     def _mesh_arrays(self, mesh: Mesh, program):
         key = (id(mesh), id(program))
+        if key in self._meshes and self._meshes[key][0] is not mesh:  # an id reused by a new object
+            _, _, vao, bufs = self._meshes.pop(key)
+            vao.release()
+            for b in bufs:
+                b.release()
         if key not in self._meshes:
             if mesh.normals is None:
                 raise NormalkitError(f"mesh {mesh.name!r}: the renderer needs normals")
@@ -134,21 +143,23 @@ class Renderer:
             fmt = " ".join(f if name in present else f"{f[0]}x4" for name, f in
                            zip(("a_position", "a_normal", "a_uv", "a_tangent"), ("3f", "3f", "2f", "4f"), strict=True))
             vao = self.ctx.vertex_array(program, [(vbo, fmt, *present)], index_buffer=ibo, index_element_size=4)
-            self._meshes[key] = (vao, [vbo, ibo])
-        return self._meshes[key][0]
+            self._meshes[key] = (mesh, program, vao, [vbo, ibo])
+        return self._meshes[key][2]
 
     def _texture(self, scene: Scene, index: int, kind: str):
-        key = (index, kind)
+        im: ImageData = scene.images[index]
+        key = (id(im), kind)
+        if key in self._textures and self._textures[key][0] is not im:  # an id reused by a new image
+            self._textures.pop(key)[1].release()
         if key not in self._textures:
-            im: ImageData = scene.images[index]
             if im.pixels is not None:
                 a = np.asarray(im.pixels)
             else:
                 from ..io import decode_image_bytes
 
                 a = decode_image_bytes(im.data, what=f"image {index} ({im.name or im.mime_type})")
-            self._textures[key] = self._upload(a, srgb=(kind == "base"))
-        return self._textures[key]
+            self._textures[key] = (im, self._upload(a, srgb=(kind == "base")))
+        return self._textures[key][1]
 
     def _upload(self, a: NDArray, *, srgb: bool):
         """A mipmapped RGBA texture. Colour is 8-bit sRGB (the GPU linearises when sampling); data (normal
@@ -303,5 +314,5 @@ class Renderer:
         self._mesh_arrays(mesh, prog).render(moderngl.TRIANGLES)
 
     def release(self) -> None:
-        self._forget(Scene())
+        self._forget(None)
         self.ctx.release()
