@@ -40,8 +40,8 @@ def rocks(size: int = 512, *, cells: int = 8, seed: int = 1) -> tuple[NDArray, N
     radius = rng.uniform(0.45, 0.7, (cells, cells)) / cells
     tone = rng.uniform(0.6, 1.0, (cells, cells))
     yy, xx = (np.mgrid[0:size, 0:size].astype(np.float32) + 0.5) / size
-    height = np.zeros((size, size), np.float32)
-    shade = np.zeros((size, size), np.float32)
+    height: NDArray = np.zeros((size, size), np.float32)
+    shade: NDArray = np.zeros((size, size), np.float32)
     cy0 = np.floor(yy * cells).astype(int)
     cx0 = np.floor(xx * cells).astype(int)
     for dy in (-1, 0, 1):
