@@ -226,3 +226,18 @@ def test_cli_bakes_several_high_files_onto_a_low_poly_of_several_primitives(tmp_
     a = np.load(out)
     both = whole.inside
     assert np.median(np.abs(a[both] - whole.normals[both])) < 1e-4
+
+
+@pytest.mark.parametrize("frame", ["mikktspace", "orthonormal"])
+def test_bake_transfer_kernel_equals_the_numpy_inverse(frame):
+    """bake._kernels.to_tangent_kernel is the fused copy of frame.to_tangent_space: tested equal."""
+    from normalkit.bake._kernels import to_tangent_kernel
+    from normalkit.frame import to_tangent_space
+
+    rng = np.random.default_rng(1)
+    vn, vt, nh = rng.normal(size=(500, 3)), rng.normal(size=(500, 3)), rng.normal(size=(500, 3))
+    nh /= np.linalg.norm(nh, axis=1, keepdims=True)
+    w = np.where(rng.random(500) < 0.5, -1.0, 1.0)
+    out = np.empty((500, 3))
+    to_tangent_kernel(vn, vt, w, nh, frame == "orthonormal", out)
+    assert np.allclose(out, to_tangent_space(vn, vt, w, nh, frame=frame), atol=1e-12)

@@ -247,3 +247,13 @@ def test_a_new_scene_never_reuses_the_previous_scenes_buffers(renderer):
             assert np.array_equal(renderer.render(sc, s).pixels, want[name])
             del sc
             gc.collect()
+
+
+def test_a_mesh_is_uploaded_once_for_all_its_passes(renderer):
+    sc = scenes.brick_wall(size=64)
+    s = render.RenderSettings(size=(32, 32))
+    renderer.render(sc, s)
+    for aov in ("normal", "uv", "tangent"):
+        renderer.render(sc, render.RenderSettings(size=(32, 32), aov=aov))
+    assert len(renderer._buffers) == 1 and len(renderer._vaos) == 4  # one upload, a vertex array per program
+

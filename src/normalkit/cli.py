@@ -376,8 +376,7 @@ def _scene_mesh(path: str, what: str):
     meshes = [inst.mesh.transformed(inst.world) for inst in scene.instances]
     if len(meshes) == 1:
         return meshes[0]
-    keep = [m for m in meshes if (m.uv is not None) == (meshes[0].uv is not None)]
-    if len(keep) != len(meshes) or any((m.normals is None) != (meshes[0].normals is None) for m in meshes):
+    if len({(m.uv is None, m.normals is None) for m in meshes}) > 1:
         raise NormalkitError(f"{path}: the {what}'s primitives differ in their attributes; give them UVs and normals")
     if any((m.tangents is None) != (meshes[0].tangents is None) for m in meshes):
         meshes = [m.with_(tangents=None) for m in meshes]
@@ -388,7 +387,7 @@ def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
     import time
 
     from .bake import bake_normals, verify_bake
-    from .io import FLOAT_SUFFIXES, convention_meta, write_image
+    from .io import FLOAT_SUFFIXES, write_normal_map
     from .io._atomic import atomic_path, check_writable
 
     if not isinstance(args.size, int) or args.size <= 0:
@@ -408,15 +407,7 @@ def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
         print(f"note: {note}", file=err)
     t = time.perf_counter()
     dst = Path(args.output)
-    if dst.suffix.lower() in FLOAT_SUFFIXES:
-        n = result.normals.copy()
-        if args.y == "directx":
-            n[..., 1] *= -1
-        write_image(dst, n, meta=convention_meta(args.y), overwrite=args.force)
-    else:
-        from .io import write_normal_map
-
-        write_normal_map(dst, result.normals, bits=args.bits, y=args.y, overwrite=args.force)
+    write_normal_map(dst, result.normals, bits=args.bits, y=args.y, overwrite=args.force)
     rep.seconds["load"] = round(load_s, 3)
     rep.seconds["write"] = round(time.perf_counter() - t, 3)
     summary = rep.to_dict()
@@ -429,14 +420,9 @@ def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
             shown = result.normals
         else:  # check what was written: the quantised texels
             shown = decode(encode(result.normals, bits=args.bits), normalize=False)
-        low_t = low
-        if low.tangents is None:
-            from .tangents import compute_tangents
-
-            low_t, _ = compute_tangents(low if low.normals is not None else low)
-        t = time.perf_counter()
-        v = verify_bake(np.asarray(shown), highs, low_t, points=args.verify_points, extrusion=rep.extrusion,
-                        max_distance=rep.max_distance, cage=cage)
+        t = time.perf_counter()  # the low-poly and BVH the bake used: its tangents, no second BVH build
+        v = verify_bake(np.asarray(shown), result.high, result.low, points=args.verify_points,
+                        extrusion=rep.extrusion, max_distance=rep.max_distance, cage=cage)
         rep.seconds["verify"] = round(time.perf_counter() - t, 3)
         summary["verify"] = v.to_dict()
         print(f"verify ({v.points} points): mean {v.mean_deg:.4f} deg, p99 {v.p99_deg:.4f}, max {v.max_deg:.3f}; "

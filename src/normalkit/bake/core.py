@@ -46,6 +46,8 @@ class BakeResult:
     inside: NDArray  #: (H, W) bool
     miss: NDArray  #: (H, W) bool: filled from the nearest point, no ray hit
     report: BakeReport
+    low: Mesh  #: the low-poly as baked: with the normals and tangents the map belongs to
+    high: HighPoly  #: the high-poly's BVH, for verify_bake without building it again
 
 
 def merge_high(highs: Mesh | list[Mesh]) -> HighPoly:
@@ -222,12 +224,12 @@ def bake_normals(
         low = low.with_(normals=vertex_normals(low.positions, low.faces))
         notes.append("low-poly normals were missing: computed angle-weighted vertex normals")
     if space == "tangent" and low.tangents is None:
+        if cage is not None:  # MikkTSpace re-welds the vertices, and the cage would no longer match them
+            raise NormalkitError("cage: give the low-poly with its tangents, so its vertices match the cage's")
         from ..tangents import compute_tangents
 
         low, _ = compute_tangents(low)
         notes.append("low-poly tangents were missing: computed MikkTSpace tangents (save the low-poly with them)")
-        if cage is not None:
-            raise NormalkitError("cage: give the low-poly with its tangents, so its vertices match the cage's")
     hp = high if isinstance(high, HighPoly) else merge_high(high)
     seconds["bvh"] = time.perf_counter() - t0
 
@@ -301,4 +303,4 @@ def bake_normals(
         normals[..., 1] *= -1.0
     report = BakeReport((w, h), int(covered.sum()), n_inside, int(miss.sum()), counts, share, extrusion, max_distance,
                         samples, {k: round(v, 3) for k, v in seconds.items()}, notes)
-    return BakeResult(normals, covered, inside_any, miss, report)
+    return BakeResult(normals, covered, inside_any, miss, report, low, hp)

@@ -102,7 +102,8 @@ class Renderer:
         # GPU resources of the scene drawn last. The entries hold the Python objects themselves: keyed by
         # id() alone, a new object could reuse a collected one's id and be drawn with its stale buffers.
         self._scene: Scene | None = None
-        self._meshes: dict[tuple[int, int], Any] = {}  # (id(mesh), id(program)) -> (mesh, program, vao, buffers)
+        self._buffers: dict[int, Any] = {}  # id(mesh) -> (mesh, vertex buffer, index buffer): one upload per mesh
+        self._vaos: dict[tuple[int, int], Any] = {}  # (id(mesh), id(program)) -> vertex array over those buffers
         self._textures: dict[tuple[int, str], Any] = {}  # (id(image), kind) -> (image, texture)
 
     @property
@@ -114,22 +115,25 @@ class Renderer:
         """Release the cached GPU resources unless ``scene`` is the very scene they belong to."""
         if scene is not None and scene is self._scene:
             return
-        for _, _, vao, bufs in self._meshes.values():
+        for vao in self._vaos.values():
             vao.release()
-            for b in bufs:
-                b.release()
+        for _, vbo, ibo in self._buffers.values():
+            vbo.release()
+            ibo.release()
         for _, tex in self._textures.values():
             tex.release()
-        self._meshes, self._textures, self._scene = {}, {}, scene
+        self._buffers, self._vaos, self._textures, self._scene = {}, {}, {}, scene
 
     def _mesh_arrays(self, mesh: Mesh, program):
-        key = (id(mesh), id(program))
-        if key in self._meshes and self._meshes[key][0] is not mesh:  # an id reused by a new object
-            _, _, vao, bufs = self._meshes.pop(key)
-            vao.release()
-            for b in bufs:
-                b.release()
-        if key not in self._meshes:
+        """The mesh's vertex array for ``program``; its buffers are uploaded once, whatever the program."""
+        entry = self._buffers.get(id(mesh))
+        if entry is not None and entry[0] is not mesh:  # an id reused by a new object: drop the stale upload
+            for key in [k for k in self._vaos if k[0] == id(mesh)]:
+                self._vaos.pop(key).release()
+            entry[1].release()
+            entry[2].release()
+            entry = None
+        if entry is None:
             if mesh.normals is None:
                 raise NormalkitError(f"mesh {mesh.name!r}: the renderer needs normals")
             n = len(mesh.positions)
@@ -137,14 +141,17 @@ class Renderer:
             no_tangents = np.tile(np.array([1, 0, 0, 1], np.float32), (n, 1))
             tangent = mesh.tangents if mesh.tangents is not None else no_tangents
             data = np.concatenate([mesh.positions, mesh.normals, uv, tangent], axis=1).astype("f4")
-            vbo = self.ctx.buffer(data.tobytes())
-            ibo = self.ctx.buffer(mesh.faces.astype("u4").tobytes())
-            present = [name for name in ("a_position", "a_normal", "a_uv", "a_tangent") if name in program]
-            fmt = " ".join(f if name in present else f"{f[0]}x4" for name, f in
-                           zip(("a_position", "a_normal", "a_uv", "a_tangent"), ("3f", "3f", "2f", "4f"), strict=True))
-            vao = self.ctx.vertex_array(program, [(vbo, fmt, *present)], index_buffer=ibo, index_element_size=4)
-            self._meshes[key] = (mesh, program, vao, [vbo, ibo])
-        return self._meshes[key][2]
+            entry = (mesh, self.ctx.buffer(data.tobytes()), self.ctx.buffer(mesh.faces.astype("u4").tobytes()))
+            self._buffers[id(mesh)] = entry
+        key = (id(mesh), id(program))  # programs live in the ProgramCache for the context's life
+        if key not in self._vaos:
+            names = ("a_position", "a_normal", "a_uv", "a_tangent")
+            present = [name for name in names if name in program]
+            fmt = " ".join(f if name in present else f"{f[0]}x4"  # skip attributes the program does not read
+                           for name, f in zip(names, ("3f", "3f", "2f", "4f"), strict=True))
+            self._vaos[key] = self.ctx.vertex_array(program, [(entry[1], fmt, *present)], index_buffer=entry[2],
+                                                    index_element_size=4)
+        return self._vaos[key]
 
     def _texture(self, scene: Scene, index: int, kind: str):
         im: ImageData = scene.images[index]

@@ -63,7 +63,9 @@ class Studio:
 
         n = self.normals(q, preview=True)
         y = q.get("y", "opengl")
-        shown_map = n * np.array([1, -1, 1], np.float32) if y == "directx" else n
+        from ..maps import flip_green
+
+        shown_map = flip_green(n) if y == "directx" else n
         angle = np.radians(_number(q, "light", 135.0))
         light = np.array([np.cos(angle) * 0.82, np.sin(angle) * 0.82, 0.57])
         img = self.images[q.get("texture", "rocks")]
@@ -165,7 +167,9 @@ def make_server(studio: Studio, host: str = "127.0.0.1", port: int = 8765) -> Th
                     q = self._query()
                     n = studio.normals(q, preview=False)
                     if q.get("y") == "directx":
-                        n = n * np.array([1, -1, 1], np.float32)
+                        from ..maps import flip_green
+
+                        n = flip_green(n)
                     png = encode_png(encode(n), compression=6, text={METADATA_KEY: q.get("y", "opengl")})
                     self._send(HTTPStatus.OK, png, "image/png",
                                {"Content-Disposition": 'attachment; filename="normal.png"'})
