@@ -92,7 +92,8 @@ def renormalize(normals: NDArray) -> NDArray:
     """
     _check_vectors(normals)
     n = np.asarray(normals, dtype=np.float32)
-    length = np.sqrt(np.einsum("...i,...i->...", n, n))
+    # elementwise in a fixed order (not einsum or BLAS), so every CPU gives the same bits
+    length = np.sqrt(n[..., 0] * n[..., 0] + n[..., 1] * n[..., 1] + n[..., 2] * n[..., 2])
     out = np.empty_like(n)
     ok = length > 1e-12
     np.divide(n, length[..., None], out=out, where=ok[..., None])

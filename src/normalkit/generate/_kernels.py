@@ -74,7 +74,7 @@ def _gradient_row(h, y, scale, wrap, d, s, rows, gx, gy):  # pragma: no cover - 
             gy[x] += si * vd[x + i]
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
+@numba.njit(parallel=True, cache=True)
 def normals_kernel(h, scale, wrap, d, s, strength, ysign, min_z, maxv, seed, blocks, out):  # pragma: no cover
     """Normals straight from a height array of any numeric dtype, into ``out`` (H, W, 3).
 
@@ -121,7 +121,7 @@ def normals_kernel(h, scale, wrap, d, s, strength, ysign, min_z, maxv, seed, blo
             store_row(vals, y, maxv, seed, out)
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
+@numba.njit(parallel=True, cache=True)
 def gradient_kernel(h, scale, wrap, d, s, weight, blocks, acc):  # pragma: no cover - compiled
     """acc[..., 0] += weight * dh/dx, acc[..., 1] += weight * dh/drow (for multi-scale detail)."""
     hh, w = h.shape

@@ -74,8 +74,8 @@ def height_from_image(
         h = f if f.ndim == 2 else f[..., 0]
     else:
         rgb = f[..., :3]
-        if source == "luminance":
-            h = rgb @ _LUMA
+        if source == "luminance":  # elementwise, not `rgb @ _LUMA`: BLAS kernels differ between CPUs
+            h = rgb[..., 0] * _LUMA[0] + rgb[..., 1] * _LUMA[1] + rgb[..., 2] * _LUMA[2]
         elif source == "average":
             h = rgb.mean(axis=-1)
         elif source == "max":
