@@ -163,7 +163,7 @@ def test_render_mesh_file_computes_missing_tangents(tmp_path, assets, height_png
 
 
 def test_render_bad_arguments(tmp_path):
-    for argv, word in ((["cube", "-o", str(tmp_path / "x.png"), "--aov", "normal"], ".npy or .exr"),
+    for argv, word in ((["cube", "-o", str(tmp_path / "x.png"), "--aov", "normal"], ".npy, .exr"),
                        (["cube", "-o", str(tmp_path / "x.png"), "--size", "big"], "--size"),
                        (["cube", "-o", str(tmp_path / "x.png"), "--light", "sun:1,2"], "--light"),
                        (["cube", "-o", str(tmp_path / "x.png"), "--camera", "1,2:3"], "--camera"),

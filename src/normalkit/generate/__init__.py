@@ -2,14 +2,16 @@
 
 from .height import SOURCES, dequantize_height, height_from_image
 from .normals import (
-           DETAIL_PRESETS,
-           EDGES,
-           KERNELS,
-           band_sigma,
-           normals_from_gradient,
-           normals_from_height,
-           preload,
+    DETAIL_PRESETS,
+    EDGES,
+    KERNELS,
+    band_sigma,
+    normals_from_gradient,
+    normals_from_height,
+    preload,
 )
+from .options import DEFAULTS, MAX_BANDS, GenerateDefaults
 
-__all__ = ["DETAIL_PRESETS", "EDGES", "KERNELS", "SOURCES", "band_sigma", "dequantize_height",
-           "height_from_image", "normals_from_gradient", "normals_from_height", "preload"]
+__all__ = ["DEFAULTS", "DETAIL_PRESETS", "EDGES", "KERNELS", "MAX_BANDS", "SOURCES", "GenerateDefaults",
+           "band_sigma", "dequantize_height", "height_from_image", "normals_from_gradient", "normals_from_height",
+           "preload"]

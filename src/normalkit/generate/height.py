@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NormalkitError
+from .options import DEFAULTS
 
 #: The ways a height can be taken from an image's channels.
 SOURCES = ("luminance", "average", "max", "min", "r", "g", "b", "alpha")
@@ -27,11 +28,11 @@ def to_unit_float(image: NDArray, *, name: str = "image") -> NDArray:
 def height_from_image(
     image: NDArray,
     *,
-    source: str = "luminance",
+    source: str = DEFAULTS.source,
     invert: bool = False,
-    blur: float = 0.0,
+    blur: float = DEFAULTS.blur,
     dequantize: bool = False,
-    edges: str = "wrap",
+    edges: str = DEFAULTS.edges,
 ) -> NDArray:
     """Turn an image into a height field.
 
@@ -89,8 +90,8 @@ def height_from_image(
         raise NormalkitError(f"edges: expected 'wrap' or 'clamp', got {edges!r}")
     if dequantize and step and channels <= 2:
         h = dequantize_height(h, step=step, edges=edges)
-    if blur < 0:
-        raise NormalkitError(f"blur: expected a sigma >= 0 texels, got {blur}")
+    if not (np.isfinite(blur) and 0 <= blur <= max(h.shape)):  # a wider blur only costs time: bounded by the image
+        raise NormalkitError(f"blur: expected a sigma from 0 to {max(h.shape)} texels (the image's size), got {blur}")
     if blur > 0:
         from scipy.ndimage import gaussian_filter
 

@@ -1,6 +1,6 @@
 """Normals from a height field: derivative kernels, strength, edges, multi-scale detail, min-z.
 
-Strength ``k`` means n ∝ (-k ∂h/∂x, -k ∂h/∂y_up, 1) with derivatives per texel (GUIDE §2): a ramp of
+Strength ``k`` means n ∝ (-k ∂h/∂x, -k ∂h/∂y_up, 1) with derivatives per texel (docs/conventions.md): a ramp of
 slope s per texel gives exactly (-k s, 0, 1) / |.| for every kernel, because each kernel is the outer
 product of a derivative with unit gain on a ramp and a smoothing that sums to one.
 """
@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from ..codec import _dither_seed, encode
 from ..conventions import GreenChannel, parse_green
 from ..errors import NormalkitError
+from .options import DEFAULTS, MAX_BANDS
 
 # (derivative, smoothing) pairs; the derivative has sum(i * d[i]) = 1, the smoothing sums to 1.
 _D3 = np.array([-0.5, 0.0, 0.5], np.float32)
@@ -54,11 +55,11 @@ def _check_height(height: NDArray) -> NDArray:
 def normals_from_height(
     height: NDArray,
     *,
-    strength: float = 1.0,
-    kernel: str = "sobel",
-    edges: str = "wrap",
+    strength: float = DEFAULTS.strength,
+    kernel: str = DEFAULTS.kernel,
+    edges: str = DEFAULTS.edges,
     scales: str | tuple[float, ...] | list[float] | None = None,
-    min_z: float = 0.0,
+    min_z: float = DEFAULTS.min_z,
     y: str | GreenChannel = GreenChannel.OPENGL,
     bits: int | None = None,
     dither: bool = False,
@@ -70,7 +71,8 @@ def normals_from_height(
     ----------
     height : (H, W) float32 in [0, 1], or uint8 / uint16 (read as value / max)
     strength : float
-        k in n ∝ (-k ∂h/∂x, -k ∂h/∂y_up, 1), derivatives per texel.
+        k in n ∝ (-k ∂h/∂x, -k ∂h/∂y_up, 1), derivatives per texel (default: see
+        :mod:`normalkit.generate.options`).
     kernel : {'central', 'sobel', 'sobel5', 'scharr', 'prewitt'}
         All scaled to unit gain on a ramp, so changing the kernel changes the noise, not the look.
     edges : {'wrap', 'clamp'}
@@ -84,7 +86,7 @@ def normals_from_height(
     y : {'opengl', 'directx'}
         Green convention of the result (the library works in 'opengl', Y+).
     bits : {None, 8, 16}
-        None returns float32 vectors; 8 or 16 returns them encoded (GUIDE §2, round half up) in the
+        None returns float32 vectors; 8 or 16 returns them encoded (docs/conventions.md, round half up) in the
         same pass, which skips the float copy of the whole map.
     dither, seed : bool, int
         Triangular dither before rounding (integer output only), reproducible for a given seed.
@@ -102,7 +104,7 @@ def normals_from_height(
         raise NormalkitError(f"edges: expected 'wrap' or 'clamp', got {edges!r}")
     if not np.isfinite(strength):
         raise NormalkitError(f"strength: expected a finite number, got {strength}")
-    if not 0.0 <= min_z < 1.0:
+    if not (np.isfinite(min_z) and 0.0 <= min_z < 1.0):
         raise NormalkitError(f"min_z: expected a value in [0, 1), got {min_z}")
     d, s = KERNELS[kernel]
     need = d.shape[0]
@@ -129,6 +131,9 @@ def normals_from_height(
         if wgt == 0:
             continue
         sigma = band_sigma(i)
+        if sigma > max(h.shape):
+            raise NormalkitError(f"scales: band {i} blurs with sigma {sigma:g} texels, more than the image's size "
+                                 f"{h.shape[1]}x{h.shape[0]}; give fewer bands")
         band = gaussian_filter(hf, sigma, mode="wrap" if wrap else "reflect") if sigma else hf
         gradient_kernel(np.ascontiguousarray(band, np.float32), np.float32(1.0), wrap, d, s, np.float32(wgt),
                         _blocks(), acc)
@@ -163,6 +168,9 @@ def _weights(scales: str | tuple[float, ...] | list[float] | None) -> tuple[floa
         w = tuple(float(v) for v in scales)
     if not w or any(v < 0 or not np.isfinite(v) for v in w) or sum(w) <= 0:
         raise NormalkitError(f"scales: expected non-negative weights with a positive sum, got {scales!r}")
+    if len(w) > MAX_BANDS:
+        raise NormalkitError(f"scales: at most {MAX_BANDS} bands (sigma up to {band_sigma(MAX_BANDS - 1):g} texels), "
+                             f"got {len(w)}")
     total = sum(w)
     return tuple(v / total for v in w)
 

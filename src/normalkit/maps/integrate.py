@@ -68,7 +68,7 @@ def height_from_normals(normals: NDArray, *, edges: str = "wrap") -> HeightResul
 def _round_trip_error(normals: NDArray, h: NDArray, edges: str) -> float:
     from ..generate import normals_from_height
 
-    rebuilt = normals_from_height(h, kernel="central", edges="wrap" if edges == "wrap" else "clamp")
+    rebuilt = normals_from_height(h, strength=1.0, kernel="central", edges="wrap" if edges == "wrap" else "clamp")
     n = np.asarray(normals, np.float32)
     n = n / np.linalg.norm(n, axis=-1, keepdims=True)
     cos = np.clip(np.einsum("...i,...i->...", n, rebuilt), -1.0, 1.0)
