@@ -4,7 +4,7 @@
     blender -b --factory-startup --python benchmarks/blender_peer.py -- bake HIGH LOW OUT.exr SIZE EXTRUSION MAXRAY
 
 Prints one line "seconds=..." (the call alone, after the import) for benchmarks/run.py to read.
-Pitfalls (GUIDE §5): np.bool before the glTF importer; no denoising or the bake is empty.
+Pitfalls (also in docs/benchmarks.md): np.bool before the glTF importer; no denoising or the bake is empty.
 """
 
 import sys

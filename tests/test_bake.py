@@ -23,7 +23,7 @@ def sphere_bake():
 
 
 def test_float_bake_meets_guide_quality(sphere_bake):
-    """GUIDE §4 at 1M random surface points: mean < 0.05, p99 < 0.2, max near borders < 1 degree."""
+    """The bake check of docs/conventions.md at 1M random surface points: mean < 0.05, p99 < 0.2, max near borders < 1 degree."""
     high, low, kw, res = sphere_bake
     v = verify_bake(res.normals, high, low, points=1_000_000, **kw)
     assert res.report.misses == 0 and res.report.fallbacks == {"outward": 0, "nearest": 0}

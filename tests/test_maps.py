@@ -130,3 +130,17 @@ def test_gegl_maps_are_detected_as_directx(gegl, tmp_path):
     ours = normals_from_height(h, strength=4, kernel="central")
     corr = np.corrcoef(raw[..., 0].ravel(), ours[..., 0].ravel())[0, 1]
     assert corr > 0.9
+
+
+def test_toksvig_variance_comes_from_the_full_resolution_footprint():
+    """Every level's variance is that of the level-0 unit vectors under its texel, coarse levels included
+    (a chain that renormalised each level before averaging under-reported: the 1x1 level gave 0)."""
+    n = random_map(64, tilt=0.8)
+    unit = n / np.linalg.norm(n.astype(np.float64), axis=-1, keepdims=True)
+    for k, lv in enumerate(mip_chain(n, toksvig=True)):
+        f = 2**k
+        block = unit.reshape(64 // f, f, 64 // f, f, 3).mean(axis=(1, 3))  # the footprint's mean, in float64
+        length = np.linalg.norm(block, axis=-1)
+        assert np.allclose(lv.variance, (1 - length) / length, rtol=1e-4, atol=1e-6), k
+        assert np.allclose(lv.normals, block / length[..., None], atol=1e-5)
+    assert mip_chain(n, toksvig=True)[-1].variance[0, 0] > 0.05

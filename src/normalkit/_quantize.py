@@ -1,6 +1,6 @@
 """Compiled quantisation kernels (numba): loaded only when something is encoded.
 
-The rule is that of :mod:`normalkit.codec` (GUIDE §2): ``c = floor((n / 2 + 1/2) * (2^bits - 1) + 1/2)``.
+The rule is that of :mod:`normalkit.codec` (docs/conventions.md): ``c = floor((n / 2 + 1/2) * (2^bits - 1) + 1/2)``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Encoding and decoding of unit vectors as integer texels (GUIDE §2).
+"""Encoding and decoding of unit vectors as integer texels (docs/conventions.md).
 
 ``c = round((n * 0.5 + 0.5) * (2**bits - 1))`` with round-half-up, so a flat normal (0, 0, 1) is
 (128, 128, 255) in 8 bits; decoding is ``n = normalize(c / (2**bits - 1) * 2 - 1)``.

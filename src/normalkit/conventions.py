@@ -55,7 +55,7 @@ def parse_green(value: str | GreenChannel, *, name: str = "y") -> GreenChannel:
 
 
 def mikktspace_uv(uv):
-    """glTF UVs (n, 2) as MikkTSpace is fed them (GUIDE §2): (u, 1 - v), V toward the image top.
+    """glTF UVs (n, 2) as MikkTSpace is fed them (docs/conventions.md): (u, 1 - v), V toward the image top.
 
     glTF's v grows downward from the image top, while the tangent-space V axis (the map's +Y) points up
     the image; MikkTSpace keeps its sign, and that reproduces the TANGENT of glTF sample assets.

@@ -1,4 +1,4 @@
-"""The per-pixel tangent frame in NumPy: the same rule as ``render/shaders/frame.glsl`` (GUIDE §2).
+"""The per-pixel tangent frame in NumPy: the same rule as ``render/shaders/frame.glsl`` (docs/conventions.md).
 
 The renderer applies it on the GPU, the baker applies its exact inverse, and the tests check that the
 GPU's normal AOV equals :func:`perturb_normal` on the same interpolated inputs.

@@ -1,4 +1,4 @@
-"""``bake_normals``: high-poly detail into a low-poly's normal map (GUIDE §2 frame rule, §4 quality)."""
+"""``bake_normals``: high-poly detail into a low-poly's normal map (the frame rule and the bake check of docs/conventions.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The bake check of GUIDE §4: rebuild the normal exactly as the renderer would at random points of the
+"""The bake check of docs/conventions.md ("Knowing that a bake is right"): rebuild the normal exactly as the renderer would at random points of the
 low-poly surface (bilinear lookup, frame rule) and measure its angle to the high-poly's true normal there."""
 
 from __future__ import annotations

@@ -259,7 +259,7 @@ def read_normal_map(
     """Read a normal map as float32 (H, W, 3) in [-1, 1] in normalkit's own Y+ convention.
 
     ``y`` says which convention the file uses; left as None, the file's stored tag is used, and a file
-    without one is taken as OpenGL. Integer files are decoded (GUIDE §2); float files (.exr, .npy)
+    without one is taken as OpenGL. Integer files are decoded (docs/conventions.md); float files (.exr, .npy)
     hold the vectors themselves. Returns the map and the convention the file declared (or None).
     """
     img = read_image(path, max_pixels=max_pixels)

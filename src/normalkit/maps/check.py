@@ -1,6 +1,6 @@
 """Checks of a normal map: unit length, back-facing texels, seams, and the green convention.
 
-Convention detection (GUIDE §4): a map made from a height field is the gradient of a function, so
+Convention detection (docs/conventions.md): a map made from a height field is the gradient of a function, so
 the curl of its slope field (p, q) = (-nx/nz, -ny/nz) vanishes. Read with the wrong green sign, q
 changes sign and the curl becomes about as large as the gradient's mixed derivatives. Comparing the
 two curl energies tells Y+ from Y-; it cannot see an inverted height (that flips both p and q).

@@ -17,27 +17,29 @@ class MipLevel:
 
 
 def mip_chain(normals: NDArray, *, toksvig: bool = False) -> list[MipLevel]:
-    """All levels from the full map down to 1x1, each the 2x2 average of the previous, renormalised.
+    """All levels from the full map down to 1x1: each texel the mean of the level-0 unit vectors under it.
 
-    The average of unit vectors is shorter than one where they disagree; Toksvig (2005) turns that
-    shortening into a variance sigma^2 = (1 - |a|) / |a| that a shader adds to the roughness (or
-    removes from the specular power) so that mipped bumps do not sparkle. Odd sizes drop the last
-    row/column when halving. Level 0 is the input renormalised.
+    The mean is accumulated as a moment (the 2x2 average of the previous level's *unnormalised* mean), so every
+    level's texel is the box average of its whole full-resolution footprint; its direction, renormalised, is the
+    level's normal. The mean of unit vectors is shorter than one where they disagree; Toksvig (2005) turns that
+    shortening into a variance sigma^2 = (1 - |a|) / |a| that a shader adds to the roughness (or removes from
+    the specular power) so that mipped bumps do not sparkle. Because the moment covers the whole footprint, the
+    coarse levels report the variance of all the detail below them (the 1x1 level: of the whole map). Odd sizes
+    drop the last row/column when halving. Level 0 is the input renormalised, variance 0.
     """
     _check_vectors(normals)
-    cur = np.asarray(normals, np.float32)
-    levels = [MipLevel(renormalize(cur), np.zeros(cur.shape[:2], np.float32) if toksvig else None)]
-    avg = cur
-    while max(avg.shape[:2]) > 1:
-        h, w = avg.shape[:2]
-        a = avg[: h - h % 2 if h > 1 else 1, : w - w % 2 if w > 1 else 1]
+    unit = renormalize(np.asarray(normals, np.float32))
+    levels = [MipLevel(unit, np.zeros(unit.shape[:2], np.float32) if toksvig else None)]
+    moment = unit.astype(np.float64)
+    while max(moment.shape[:2]) > 1:
+        h, w = moment.shape[:2]
+        a = moment[: h - h % 2 if h > 1 else 1, : w - w % 2 if w > 1 else 1]
         if a.shape[0] > 1:
             a = 0.5 * (a[0::2] + a[1::2])
         if a.shape[1] > 1:
             a = 0.5 * (a[:, 0::2] + a[:, 1::2])
-        # average the *unit* vectors of the finer level, as a GPU would average texels
-        length = np.linalg.norm(a, axis=-1)
+        moment = a
+        length = np.sqrt(a[..., 0] * a[..., 0] + a[..., 1] * a[..., 1] + a[..., 2] * a[..., 2])
         var = ((1.0 - length) / np.maximum(length, 1e-6)).astype(np.float32) if toksvig else None
-        levels.append(MipLevel(renormalize(a), var))
-        avg = levels[-1].normals
+        levels.append(MipLevel(renormalize(moment.astype(np.float32)), var))
     return levels

@@ -2,7 +2,7 @@
 
 ``compute_tangents(mesh)`` is the one entry point; it returns a new mesh with ``tangents`` (n, 4) and
 a report. MikkTSpace works per face corner and then welds equal (P, N, UVs, T, w) into a new index
-buffer (GUIDE §2: never averaged over an existing index list); Lengyel accumulates over the mesh's
+buffer (docs/conventions.md: never averaged over an existing index list); Lengyel accumulates over the mesh's
 own index list, as the lecture's listing does.
 """
 

@@ -1,7 +1,7 @@
 """MikkTSpace tangents, matching the reference mikktspace.c (see ``_mikk_kernel`` for the rules).
 
 The interface is the reference's: unindexed face corners in, one tangent and sign per corner out.
-Feed it what the renderer and baker agree on (GUIDE §2): for glTF UVs, v' = 1 - v, and keep the sign.
+Feed it what the renderer and baker agree on (docs/conventions.md): for glTF UVs, v' = 1 - v, and keep the sign.
 """
 
 from __future__ import annotations

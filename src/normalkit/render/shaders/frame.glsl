@@ -1,4 +1,4 @@
-// The per-pixel tangent frame (GUIDE §2), one function: perturbed_normal(). Mirrored in NumPy by
+// The per-pixel tangent frame (docs/conventions.md), one function: perturbed_normal(). Mirrored in NumPy by
 // normalkit.frame.perturb_normal, and tested equal.
 //   FRAME_ORTHONORMAL undefined: the MikkTSpace rule (Blender): unnormalised vN, vT; B = w cross(vN, vT).
 //   FRAME_ORTHONORMAL defined:   the lecture's pixel shader: N = normalize(vN), Gram-Schmidt T, B = w cross(N, T).
