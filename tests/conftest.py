@@ -17,12 +17,21 @@ def assets_dir() -> Path | None:
     return None
 
 
+COMMITTED = Path(__file__).parent / "assets"
+
+
 @pytest.fixture
-def assets() -> Path:
-    d = assets_dir()
-    if d is None:
-        pytest.skip("test assets not found (set NORMALKIT_ASSETS or place shared/assets beside the repo)")
-    return d
+def asset():
+    """``asset("NormalTangentTest.glb")``: the path of a glTF test model. The small ones are committed in
+    tests/assets/; the large ones come from $NORMALKIT_ASSETS or ../shared/assets (skip when absent)."""
+
+    def find(name: str) -> Path:
+        for folder in (COMMITTED, assets_dir()):
+            if folder is not None and (folder / "gltf" / name).is_file():
+                return folder / "gltf" / name
+        pytest.skip(f"test model {name} not found (set NORMALKIT_ASSETS or place shared/assets beside the repo)")
+
+    return find
 
 
 @pytest.fixture

@@ -22,8 +22,8 @@ def sphere_bake():
     return high, low, kw, bake_normals(high, low, size=512, **kw)
 
 
-def test_float_bake_meets_guide_quality(sphere_bake):
-    """The bake check of docs/conventions.md at 1M random surface points: mean < 0.05, p99 < 0.2, max near borders < 1 degree."""
+def test_float_bake_meets_the_documented_quality(sphere_bake):
+    """The bake check of docs/conventions.md at 1M points: mean < 0.05, p99 < 0.2, max near borders < 1 degree."""
     high, low, kw, res = sphere_bake
     v = verify_bake(res.normals, high, low, points=1_000_000, **kw)
     assert res.report.misses == 0 and res.report.fallbacks == {"outward": 0, "nearest": 0}

@@ -151,12 +151,12 @@ def test_render_png_and_aov(tmp_path):
     assert np.isnan(a[0, 0]).all() and np.allclose(np.linalg.norm(a[20, 20]), 1, atol=1e-5)  # NaN: nothing drawn
 
 
-def test_render_mesh_file_computes_missing_tangents(tmp_path, assets, height_png):
+def test_render_mesh_file_computes_missing_tangents(tmp_path, asset, height_png):
     pytest.importorskip("moderngl")
     nmap = tmp_path / "n.png"
     run("generate", str(height_png), "-o", str(nmap), "--strength", "8")
     out = tmp_path / "render.png"
-    code, _, err = run("render", str(assets / "gltf" / "NormalTangentTest.glb"), "-o", str(out), "--size", "48x48",
+    code, _, err = run("render", str(asset("NormalTangentTest.glb")), "-o", str(out), "--size", "48x48",
                        "--normal-map", str(nmap), "--albedo", str(height_png), "--uv-scale", "2", "--fov", "30")
     assert code == 0, err
     assert "computed MikkTSpace tangents" in err and out.exists()
@@ -173,9 +173,9 @@ def test_render_bad_arguments(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_tangents_and_info(tmp_path, assets):
+def test_tangents_and_info(tmp_path, asset):
     out = tmp_path / "t.glb"
-    code, text, err = run("tangents", str(assets / "gltf" / "NormalTangentTest.glb"), "-o", str(out), "--json")
+    code, text, err = run("tangents", str(asset("NormalTangentTest.glb")), "-o", str(out), "--json")
     assert code == 0, err
     report = json.loads(text)
     for key in ("vertices_in", "vertices_out", "triangles", "degenerate_triangles", "negative_w_corners", "seconds"):
@@ -185,7 +185,7 @@ def test_tangents_and_info(tmp_path, assets):
     info = json.loads(text)
     assert code == 0 and info["primitives"][0]["has_tangents"] and "TANGENT" in info["primitives"][0]["attributes"]
     assert info["materials"][0]["normal_map"]["scale"] == 1.0
-    code, text, _ = run("info", str(assets / "gltf" / "GlamVelvetSofa.glb"))
+    code, text, _ = run("info", str(asset("GlamVelvetSofa.glb")))
     assert code == 0 and "scale 0.75" in text
 
 

@@ -83,8 +83,8 @@ def test_buffer_shorter_than_its_accessors(tmp_path):
         load_scene(path)
 
 
-def test_truncated_and_bogus_glb(tmp_path, assets):
-    blob = (assets / "gltf" / "NormalTangentMirrorTest.glb").read_bytes()
+def test_truncated_and_bogus_glb(tmp_path, asset):
+    blob = (asset("NormalTangentMirrorTest.glb")).read_bytes()
     cut = tmp_path / "cut.glb"
     cut.write_bytes(blob[: len(blob) // 2])
     with pytest.raises(NormalkitError, match="truncated GLB"):
@@ -99,14 +99,14 @@ def test_truncated_and_bogus_glb(tmp_path, assets):
         load_scene(empty)
 
 
-def test_assets_materials(assets):
-    sofa = load_scene(assets / "gltf" / "GlamVelvetSofa.glb")
+def test_assets_materials(asset):
+    sofa = load_scene(asset("GlamVelvetSofa.glb"))
     scales = sorted({m.normal_texture.scale for m in sofa.materials if m.normal_texture})
     assert 0.75 in scales
     assert any(m.normal_texture.uv_scale != (1.0, 1.0) for m in sofa.materials if m.normal_texture)
-    chair = load_scene(assets / "gltf" / "SheenChair.glb")
+    chair = load_scene(asset("SheenChair.glb"))
     assert np.allclose([m.normal_texture.scale for m in chair.materials if m.normal_texture], 0.6)
-    helmet = load_scene(assets / "gltf" / "DamagedHelmet.glb")
+    helmet = load_scene(asset("DamagedHelmet.glb"))
     assert sum(len(i.mesh.positions) for i in helmet.instances) == 14556
     assert all(i.mesh.tangents is None for i in helmet.instances)
     head = helmet.images[helmet.materials[0].normal_texture.image].data[:3]
@@ -114,8 +114,8 @@ def test_assets_materials(assets):
 
 
 @pytest.mark.parametrize("suffix", [".glb", ".gltf"])
-def test_written_gltf_keeps_everything_and_adds_tangent(tmp_path, assets, gltf_validator, suffix):
-    scene = load_scene(assets / "gltf" / "DamagedHelmet.glb")
+def test_written_gltf_keeps_everything_and_adds_tangent(tmp_path, asset, gltf_validator, suffix):
+    scene = load_scene(asset("DamagedHelmet.glb"))
     for inst in scene.instances:
         inst.mesh, _ = compute_tangents(inst.mesh)
     out = write_gltf(tmp_path / f"helmet{suffix}", scene)

@@ -24,10 +24,10 @@ def renderer():
     r.release()
 
 
-def asset_scene(assets, name):
+def asset_scene(asset, name):
     from normalkit.io import load_scene
 
-    sc = load_scene(assets / "gltf" / f"{name}.glb")
+    sc = load_scene(asset(f"{name}.glb"))
     for inst in sc.instances:
         if inst.mesh.tangents is None:
             inst.mesh, _ = compute_tangents(inst.mesh)
@@ -35,10 +35,10 @@ def asset_scene(assets, name):
 
 
 @pytest.mark.parametrize("name, cells", [("NormalTangentTest", 15), ("NormalTangentMirrorTest", 20)])
-def test_mapped_cells_match_the_real_geometry_beside_them(renderer, assets, name, cells):
+def test_mapped_cells_match_the_real_geometry_beside_them(renderer, asset, name, cells):
     """Each normal-mapped quad must reproduce the world normals of the geometry next to it: every cell's
     mean angle below 2 degrees (we reach 1.5 or better), at 1024x1024."""
-    sc = asset_scene(assets, name)
+    sc = asset_scene(asset, name)
     res = renderer.render(sc, settings(sc))
     pairs = cell_pairs(res.mask)
     assert len(pairs) == cells
@@ -49,8 +49,8 @@ def test_mapped_cells_match_the_real_geometry_beside_them(renderer, assets, name
 @pytest.mark.parametrize("name, wrong", [("NormalTangentTest", {"normal_map_y": "directx"}),
                                          ("NormalTangentMirrorTest", {"normal_map_y": "directx"}),
                                          ("NormalTangentMirrorTest", {"ignore_handedness": True})])
-def test_the_comparison_fails_with_green_flipped_or_w_ignored(renderer, assets, name, wrong):
-    sc = asset_scene(assets, name)
+def test_the_comparison_fails_with_green_flipped_or_w_ignored(renderer, asset, name, wrong):
+    sc = asset_scene(asset, name)
     res = renderer.render(sc, settings(sc, **wrong))
     means = [a.mean() for a in pair_angles(res.pixels, res.mask, cell_pairs(res.mask))]
     assert max(means) > 20.0  # far outside the 2-degree threshold

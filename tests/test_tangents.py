@@ -54,10 +54,10 @@ def test_matches_npm_wasm_build_on_a_fresh_mesh():
     assert angle_deg(ours[:, :3], ref[:, :3]).max() <= 0.05 and (ours[:, 3] == ref[:, 3]).all()
 
 
-def test_reproduces_the_tangents_of_normal_tangent_mirror_test(assets):
+def test_reproduces_the_tangents_of_normal_tangent_mirror_test(asset):
     from normalkit.io import load_scene
 
-    m = load_scene(assets / "gltf" / "NormalTangentMirrorTest.glb").instances[0].mesh
+    m = load_scene(asset("NormalTangentMirrorTest.glb")).instances[0].mesh
     ours, _ = mikktspace_indexed(m.positions, m.normals, mikktspace_uv(m.uvs[0]), m.faces)  # v' = 1 - v
     ref = m.tangents[m.faces.reshape(-1)]
     assert angle_deg(ours[:, :3], ref[:, :3]).max() <= 0.05
