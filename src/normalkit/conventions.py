@@ -40,7 +40,8 @@ METADATA_KEY = "normalkit:convention"
 def parse_green(value: str | GreenChannel, *, name: str = "y") -> GreenChannel:
     """Return ``value`` as a :class:`GreenChannel`, accepting the usual aliases.
 
-    Raises ``ValueError`` naming the parameter when the value is not a known convention.
+    Raises :class:`~normalkit.errors.NormalkitError` (a ``ValueError``) naming the parameter when the value is
+    not a known convention.
     """
     if isinstance(value, GreenChannel):
         return value
@@ -50,7 +51,9 @@ def parse_green(value: str | GreenChannel, *, name: str = "y") -> GreenChannel:
     }
     key = str(value).strip().lower()
     if key not in aliases:
-        raise ValueError(f"{name}: expected 'opengl' or 'directx', got {value!r}")
+        from .errors import NormalkitError
+
+        raise NormalkitError(f"{name}: expected 'opengl' or 'directx', got {value!r}")
     return aliases[key]
 
 

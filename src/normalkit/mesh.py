@@ -14,6 +14,11 @@ from numpy.typing import NDArray
 
 from .errors import NormalkitError
 
+#: Largest coordinate accepted: the cross product of two edges (~ coordinate²) stays finite in float32.
+MAX_COORDINATE = 1e18
+#: Smallest extent (bounding-box diagonal) accepted for a mesh that is not a single point.
+MIN_EXTENT = 1e-15
+
 
 def _as(a, dtype, shape_tail: tuple[int, ...], name: str, where: str) -> NDArray:
     arr = np.ascontiguousarray(a, dtype=dtype)
@@ -49,6 +54,14 @@ class Mesh:
     def __post_init__(self) -> None:
         where = f"mesh {self.name!r}: " if self.name else "mesh: "
         self.positions = _as(self.positions, np.float32, (3,), "positions", where)
+        if len(self.positions):
+            span = float(np.linalg.norm(self.positions.max(axis=0).astype(np.float64) - self.positions.min(axis=0)))
+            if np.abs(self.positions).max() > MAX_COORDINATE:
+                raise NormalkitError(f"{where}positions: coordinates reach {np.abs(self.positions).max():.3g}; at "
+                                     f"most {MAX_COORDINATE:g} (float32 products of edges must stay finite)")
+            if 0 < span < MIN_EXTENT:
+                raise NormalkitError(f"{where}positions: the mesh spans {span:.3g} units; at least {MIN_EXTENT:g} "
+                                     "(float32 products of smaller edges underflow to zero): scale it up")
         self.faces = _as(self.faces, np.int64, (3,), "faces", where).astype(np.int32)
         n = len(self.positions)
         if len(self.faces) and (self.faces.min() < 0 or self.faces.max() >= n):

@@ -1,4 +1,4 @@
-"""``bake_normals``: high-poly detail into a low-poly's normal map (the frame rule and the bake check of docs/conventions.md)."""
+"""``bake_normals``: high-poly detail into a low-poly's normal map (frame rule and bake check: docs/conventions.md)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""The bake check of docs/conventions.md ("Knowing that a bake is right"): rebuild the normal exactly as the renderer would at random points of the
-low-poly surface (bilinear lookup, frame rule) and measure its angle to the high-poly's true normal there."""
+"""The bake check of docs/conventions.md ("Knowing that a bake is right"): rebuild the normal exactly as the
+renderer would at random points of the low-poly surface (bilinear lookup, frame rule) and measure its angle
+to the high-poly's true normal there."""
 
 from __future__ import annotations
 

@@ -159,9 +159,10 @@ def dump_json(obj, out: IO[str]) -> None:
 
 # ---------------------------------------------------------------- first run: numba compiles
 def kernels_compiled(*dispatchers) -> bool:
-    """Whether numba's on-disk cache already holds these kernels (False when it cannot tell)."""
+    """Whether numba's on-disk cache holds any of these kernels: none means a first run (True when it cannot
+    tell). Inlined helpers never get a cache entry of their own, so one entry is the sign, not all."""
     try:
-        return all(os.path.exists(d._cache._cache_file._index_path) for d in dispatchers)
+        return any(os.path.exists(d._cache._cache_file._index_path) for d in dispatchers)
     except AttributeError:  # another numba layout: say nothing rather than guess
         return True
 

@@ -123,6 +123,9 @@ def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
         raise NormalkitError(f"-o {dst}: TGA holds 8 bits per channel; use .png or .tif with --bits 16")
     if args.report:
         check_output(args.report, suffixes=(".json",), force=args.force, what="--report")
+    from ..bake._kernels import normal_at_kernel, surface_kernel, to_tangent_kernel
+
+    note_compiling(err, surface_kernel, normal_at_kernel, to_tangent_kernel)
     t0 = time.perf_counter()
     low = _scene_mesh(args.low, "low-poly")
     highs = [_scene_mesh(h, "high-poly") for h in args.high]

@@ -62,30 +62,10 @@ def height_from_image(
     if source not in SOURCES:
         raise NormalkitError(f"source: expected one of {', '.join(SOURCES)}, got {source!r}")
     step = {np.dtype(np.uint8): 1 / 255, np.dtype(np.uint16): 1 / 65535}.get(a.dtype, 0.0)
-    f = to_unit_float(a)
-    channels = 1 if f.ndim == 2 else f.shape[2]
-    if f.ndim == 3 and channels == 1:
-        f = f[..., 0]
-        channels = 1
-    if source == "alpha":
-        if channels not in (2, 4):
-            raise NormalkitError(f"source: 'alpha' needs an image with alpha, this one has {channels} channel(s)")
-        h = f[..., -1]
-    elif channels <= 2:
-        h = f if f.ndim == 2 else f[..., 0]
-    else:
-        rgb = f[..., :3]
-        if source == "luminance":  # elementwise, not `rgb @ _LUMA`: BLAS kernels differ between CPUs
-            h = rgb[..., 0] * _LUMA[0] + rgb[..., 1] * _LUMA[1] + rgb[..., 2] * _LUMA[2]
-        elif source == "average":
-            h = rgb.mean(axis=-1)
-        elif source == "max":
-            h = rgb.max(axis=-1)
-        elif source == "min":
-            h = rgb.min(axis=-1)
-        else:
-            h = rgb[..., "rgb".index(source)]
-    h = np.ascontiguousarray(h, dtype=np.float32)
+    channels = 1 if a.ndim == 2 else a.shape[2]
+    if source == "alpha" and channels not in (2, 4):
+        raise NormalkitError(f"source: 'alpha' needs an image with alpha, this one has {channels} channel(s)")
+    h = _by_rows(a, lambda f: _combine(f, source, channels))
     if edges not in ("wrap", "clamp"):
         raise NormalkitError(f"edges: expected 'wrap' or 'clamp', got {edges!r}")
     if dequantize and step and channels <= 2:
@@ -99,6 +79,35 @@ def height_from_image(
     if invert:
         h = 1.0 - h
     return h
+
+
+def _combine(f: NDArray, source: str, channels: int) -> NDArray:
+    """One height from float channels (..., C) in [0, 1]."""
+    if f.ndim == 2:
+        return f
+    if source == "alpha":
+        return f[..., -1]
+    if channels <= 2:
+        return f[..., 0]
+    if source == "luminance":  # elementwise, not `rgb @ _LUMA`: BLAS kernels differ between CPUs
+        return f[..., 0] * _LUMA[0] + f[..., 1] * _LUMA[1] + f[..., 2] * _LUMA[2]
+    rgb = f[..., :3]
+    if source == "average":
+        return rgb.mean(axis=-1)
+    if source == "max":
+        return rgb.max(axis=-1)
+    if source == "min":
+        return rgb.min(axis=-1)
+    return rgb[..., "rgb".index(source)]
+
+
+def _by_rows(a: NDArray, combine, rows: int = 256) -> NDArray:
+    """(H, W) float32 from ``combine(to_unit_float(block))`` over blocks of rows: a 16384² RGB image never
+    has a float copy of all its channels (3.2 GB), only of one block."""
+    out = np.empty(a.shape[:2], np.float32)
+    for r0 in range(0, a.shape[0], rows):
+        out[r0:r0 + rows] = combine(to_unit_float(a[r0:r0 + rows]))
+    return out
 
 
 def dequantize_height(h: NDArray, *, step: float, edges: str = "wrap", iterations: int = 8) -> NDArray:

@@ -13,6 +13,7 @@ buffers so the file holds only what is referenced; images are embedded.
 from __future__ import annotations
 
 import base64
+import contextlib
 import copy
 import os
 import struct
@@ -47,7 +48,11 @@ class _Reader:
         except NormalkitError:
             raise
         except Exception as exc:
-            raise NormalkitError(f"{path}: not a readable glTF file ({type(exc).__name__}: {exc})") from None
+            raise NormalkitError(f"{path}: not a readable glTF file ({type(exc).__name__}: {str(exc)[:200]})") \
+                from None
+        from .gltf_check import check_document
+
+        check_document(self.doc, path)
         self.buffers = [self._buffer(i, b) for i, b in enumerate(self.doc.buffers or [])]
 
     def _check_glb(self, blob: bytes) -> None:
@@ -141,6 +146,11 @@ class _Reader:
         else:
             raise NormalkitError(f"{self.path}: images[{i}] has neither a bufferView nor a uri")
         mime = im.mimeType or ("image/jpeg" if blob[:2] == b"\xff\xd8" else "image/png")
+        from .images import _check_size, default_max_pixels, image_size
+
+        what = f"{self.path}: images[{i}]"
+        width, height = image_size(blob, what)  # the pixel limit holds for embedded images too
+        _check_size(Path(what), width, height, default_max_pixels())
         return ImageData(blob, mime, im.name or "")
 
 
@@ -173,6 +183,15 @@ def _material(doc, m) -> Material:
         roughness=float(pbr.roughnessFactor if pbr and pbr.roughnessFactor is not None else 1.0),
         double_sided=bool(m.doubleSided),
     )
+
+
+@contextlib.contextmanager
+def _named(path: Path, what: str):
+    """Errors of the mesh made from ``what`` name the file and the primitive."""
+    try:
+        yield
+    except NormalkitError as exc:
+        raise NormalkitError(f"{path}: {what}: {exc}") from None
 
 
 def _local_matrix(node) -> NDArray:
@@ -224,11 +243,17 @@ def read_gltf(path: str | os.PathLike) -> Scene:
                 if acc is None:
                     break
                 uvs.append(r.accessor(acc, f"{what}.TEXCOORD_{k}"))
-            meshes[key] = Mesh(
-                positions=pos, faces=faces.reshape(-1, 3).astype(np.int64),
-                normals=r.accessor(attrs.NORMAL, what + ".NORMAL") if attrs.NORMAL is not None else None,
-                uvs=uvs, tangents=r.accessor(attrs.TANGENT, what + ".TANGENT") if attrs.TANGENT is not None else None,
-                material=prim.material, name=f"{doc.meshes[mi].name or 'mesh'}[{pi}]")
+            normals = r.accessor(attrs.NORMAL, what + ".NORMAL") if attrs.NORMAL is not None else None
+            if normals is not None and not (np.einsum("ij,ij->i", normals, normals) > 1e-12).all():
+                raise NormalkitError(f"{p}: {what}.NORMAL: holds zero-length normals; remove NORMAL to have "
+                                     "them computed")
+            gm = doc.meshes[mi]
+            name = (gm.name or f"meshes[{mi}]") + (f" primitive {pi}" if len(gm.primitives) > 1 else "")
+            with _named(p, what):
+                meshes[key] = Mesh(
+                    positions=pos, faces=faces.reshape(-1, 3).astype(np.int64), normals=normals, uvs=uvs,
+                    tangents=r.accessor(attrs.TANGENT, what + ".TANGENT") if attrs.TANGENT is not None else None,
+                    material=prim.material, name=name)
         return meshes[key]
 
     instances: list[Instance] = []

@@ -57,9 +57,20 @@ class Image:
 
     @property
     def convention(self) -> GreenChannel | None:
-        """The green convention stored in the file, if any."""
+        """The green convention stored in the file, if any (an unknown tag counts as none: see ``tag_problem``)."""
         value = self.meta.get(METADATA_KEY)
-        return parse_green(value) if value else None
+        try:
+            return parse_green(value) if value else None
+        except ValueError:
+            return None
+
+    @property
+    def tag_problem(self) -> str | None:
+        """A sentence about a convention tag that names no known convention, else None."""
+        value = self.meta.get(METADATA_KEY)
+        if value and self.convention is None:
+            return f"its {METADATA_KEY} tag says {value[:40]!r}, which is not 'opengl' or 'directx'"
+        return None
 
 
 def _fail(path: Path, problem: str) -> NormalkitError:
@@ -81,7 +92,6 @@ def _check_finite(path: Path, a: NDArray) -> None:
 
 
 def _read_cv2(path: Path, blob: bytes, max_pixels: int) -> tuple[NDArray, dict[str, str]]:
-    import cv2
 
     meta: dict[str, str] = {}
     grey_alpha = False
@@ -101,14 +111,47 @@ def _read_cv2(path: Path, blob: bytes, max_pixels: int) -> tuple[NDArray, dict[s
         except Exception as exc:  # Pillow raises many types for unreadable files
             raise _fail(path, f"not a readable image ({exc})") from None
     _check_size(path, width, height, max_pixels)
-    a = cv2.imdecode(np.frombuffer(blob, np.uint8), cv2.IMREAD_UNCHANGED)
-    if a is None:
-        raise _fail(path, "could not decode the image (truncated or corrupt)")
+    a = _imdecode(blob, path)
     if grey_alpha and a.ndim == 3:  # OpenCV expands grey+alpha to BGRA
         a = np.ascontiguousarray(a[..., [0, 3]])
-    elif a.ndim == 3 and a.shape[2] in (3, 4):
-        a = np.ascontiguousarray(a[..., [2, 1, 0, 3][: a.shape[2]]])
     return a, meta
+
+
+def _imdecode(blob: bytes, path: Path | str) -> NDArray:
+    """OpenCV's decoder, channels put in RGB(A) order in place (no second copy of a large image)."""
+    import cv2
+
+    try:
+        a = cv2.imdecode(np.frombuffer(blob, np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:
+        raise _fail(Path(path), f"could not decode the image ({str(exc).strip().splitlines()[-1][:120]})") from None
+    if a is None:
+        raise _fail(Path(path), "could not decode the image (truncated or corrupt)")
+    if a.ndim == 3 and a.shape[2] == 3:
+        cv2.cvtColor(a, cv2.COLOR_BGR2RGB, dst=a)
+    elif a.ndim == 3 and a.shape[2] == 4:
+        cv2.cvtColor(a, cv2.COLOR_BGRA2RGBA, dst=a)
+    return a
+
+
+def image_size(blob: bytes, what: str) -> tuple[int, int]:
+    """(width, height) from an encoded image's header, without decoding pixels."""
+    if blob[:8] == b"\x89PNG\r\n\x1a\n":
+        try:
+            w, h, _, _ = read_png_header(blob)
+        except ValueError as exc:
+            raise NormalkitError(f"{what}: {exc}") from None
+        return w, h
+    import io
+
+    from PIL import Image as PILImage
+
+    PILImage.MAX_IMAGE_PIXELS = None  # our own limit applies
+    try:
+        with PILImage.open(io.BytesIO(blob)) as im:
+            return im.size
+    except Exception as exc:
+        raise NormalkitError(f"{what}: not a readable image ({type(exc).__name__})") from None
 
 
 def _read_tga(path: Path, max_pixels: int) -> NDArray:
@@ -130,13 +173,16 @@ def _read_tga(path: Path, max_pixels: int) -> NDArray:
 def _read_exr(path: Path, max_pixels: int) -> tuple[NDArray, dict[str, str]]:
     import OpenEXR
 
-    try:
-        f = OpenEXR.File(str(path), separate_channels=True)
-        header = f.header()
+    try:  # the header alone first: a file that claims too many pixels is refused before any is decoded
+        header = OpenEXR.File(str(path), header_only=True).header()
+        (x0, y0), (x1, y1) = (tuple(v) for v in header["dataWindow"])
     except Exception as exc:
         raise _fail(path, f"not a readable EXR file ({exc})") from None
-    (x0, y0), (x1, y1) = (tuple(v) for v in header["dataWindow"])
     _check_size(path, int(x1 - x0 + 1), int(y1 - y0 + 1), max_pixels)
+    try:
+        f = OpenEXR.File(str(path), separate_channels=True)
+    except Exception as exc:
+        raise _fail(path, f"not a readable EXR file ({exc})") from None
     channels = {k.split(".")[-1].upper(): v.pixels for k, v in f.channels().items()}
     order = [c for c in ("R", "G", "B", "A") if c in channels]
     if not order:
@@ -152,16 +198,16 @@ def convention_meta(y: str | GreenChannel) -> dict[str, str]:
     return {METADATA_KEY: parse_green(y).value}
 
 
-def decode_image_bytes(data: bytes, *, what: str = "image") -> NDArray:
-    """Decode an encoded PNG/JPEG (e.g. embedded in glTF) to (H, W, C) in RGB(A) order, its own dtype."""
-    import cv2
+def decode_image_bytes(data: bytes, *, what: str = "image", max_pixels: int | None = None) -> NDArray:
+    """Decode an encoded PNG/JPEG (e.g. embedded in glTF) to (H, W, C) in RGB(A) order, its own dtype.
 
-    a = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    if a is None:
-        raise NormalkitError(f"{what}: could not decode the embedded image")
-    if a.ndim == 2:
-        return a[..., None]
-    return np.ascontiguousarray(a[..., [2, 1, 0, 3][: a.shape[2]]]) if a.shape[2] in (3, 4) else a
+    The size in the header is checked against the pixel limit before any pixel is decoded."""
+    if not data:
+        raise NormalkitError(f"{what}: is empty (0 bytes)")
+    width, height = image_size(data, what)
+    _check_size(Path(what), width, height, default_max_pixels() if max_pixels is None else max_pixels)
+    a = _imdecode(data, what)
+    return a[..., None] if a.ndim == 2 else a
 
 
 def read_image(path: str | os.PathLike, *, max_pixels: int | None = None) -> Image:
@@ -175,8 +221,10 @@ def read_image(path: str | os.PathLike, *, max_pixels: int | None = None) -> Ima
     suffix = p.suffix.lower()
     if suffix not in READ_SUFFIXES:
         raise _fail(p, f"unsupported suffix {suffix!r}; expected one of {', '.join(READ_SUFFIXES)}")
-    if not p.is_file():
+    if not p.exists():
         raise _fail(p, "no such file")
+    if not p.is_file():
+        raise _fail(p, "not a regular file (a folder, device or pipe)")
     if p.stat().st_size == 0:
         raise _fail(p, "file is empty (0 bytes)")
     meta: dict[str, str] = {}
@@ -274,6 +322,8 @@ def read_normal_map(
     else:
         n = decode(a, normalize=normalize)
     declared = img.convention
+    if y is None and img.tag_problem:
+        raise _fail(img.path, f"{img.tag_problem}; say which it is (y= in Python, --from on the command line)")
     convention = parse_green(y) if y is not None else (declared or GreenChannel.OPENGL)
     if convention is GreenChannel.DIRECTX:
         n[..., 1] *= -1.0

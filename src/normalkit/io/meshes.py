@@ -26,6 +26,7 @@ def _read_trimesh(path: Path) -> Scene:
         raise NormalkitError(f"{path}: no such file")
     if path.stat().st_size == 0:
         raise NormalkitError(f"{path}: file is empty (0 bytes)")
+    _precheck(path)
     try:
         ts = trimesh.load_scene(str(path), process=False)
     except Exception as exc:  # trimesh raises many types for unreadable files
@@ -40,11 +41,48 @@ def _read_trimesh(path: Path) -> Scene:
         normals = np.asarray(g.vertex_normals) if "vertex_normals" in g._cache else None  # only the file's own
         uv = getattr(g.visual, "uv", None)
         uvs = [] if uv is None or len(uv) != len(g.vertices) else [np.stack([uv[:, 0], 1.0 - uv[:, 1]], -1)]
-        mesh = Mesh(positions=g.vertices, faces=g.faces, normals=normals, uvs=uvs, material=0, name=str(name))
+        if normals is not None and not (np.einsum("ij,ij->i", normals, normals) > 1e-12).all():
+            raise NormalkitError(f"{path}: holds zero-length vertex normals; remove them to have them computed")
+        try:
+            mesh = Mesh(positions=g.vertices, faces=g.faces, normals=normals, uvs=uvs, material=0, name=str(name))
+        except NormalkitError as exc:
+            raise NormalkitError(f"{path}: {exc}") from None
         instances.append(Instance(mesh, np.asarray(world, float), (-1, -1)))
     if not instances:
         raise NormalkitError(f"{path}: holds no triangles")
     return Scene(instances=instances, materials=[Material(name="default")], path=str(path))
+
+
+def _precheck(path: Path) -> None:
+    """What trimesh's parsers accept silently: OBJ face indices of 0 (they are 1-based; 0 wraps to the last
+    vertex), and a PLY header whose element counts the data do not hold."""
+    blob = path.read_bytes()
+    if path.suffix.lower() == ".obj":
+        for no, line in enumerate(blob.splitlines(), 1):
+            if line[:2] in (b"f ", b"f\t") and any(t.split(b"/")[0] in (b"0", b"-0", b"+0") for t in line.split()[1:]):
+                raise NormalkitError(f"{path}: line {no}: face index 0 (OBJ indices start at 1)")
+    elif path.suffix.lower() == ".ply":
+        end = blob.find(b"end_header")
+        if blob[:3] != b"ply" or end < 0:
+            raise NormalkitError(f"{path}: not a PLY file (no 'ply' ... 'end_header' header)")
+        header = blob[:end].decode("latin-1").split("\n")
+        counts: dict[str, int] = {}
+        for line in header:
+            parts = line.split()
+            if len(parts) == 3 and parts[0] == "element":
+                try:
+                    counts[parts[1]] = int(parts[2])
+                except ValueError:
+                    raise NormalkitError(f"{path}: header: element count {parts[2]!r} is not a number") from None
+        if any(c < 0 for c in counts.values()):
+            raise NormalkitError(f"{path}: header: negative element count")
+        ascii_data = len(header) > 1 and "ascii" in header[1]
+        if ascii_data:
+            rows = len([r for r in blob[end:].splitlines()[1:] if r.strip()])
+            want = sum(counts.values())
+            if rows != want:
+                raise NormalkitError(f"{path}: header declares {want} rows of data "
+                                     f"({', '.join(f'{v} {k}' for k, v in counts.items())}), the file has {rows}")
 
 
 LOADERS: dict[str, Callable[[Path], Scene]] = {

@@ -115,6 +115,8 @@ def read_png_header(blob: bytes) -> tuple[int, int, int, dict[str, str]]:
         length, kind = struct.unpack(">I4s", blob[pos:pos + 8])
         payload = blob[pos + 8:pos + 8 + length]
         if kind == b"IHDR":
+            if len(payload) < 13:
+                raise ValueError("truncated PNG: the file ends inside its IHDR chunk")
             width, height, _, color = struct.unpack(">IIBB", payload[:10])
         elif kind == b"tEXt" and b"\0" in payload:
             key, value = payload.split(b"\0", 1)

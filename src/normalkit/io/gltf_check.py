@@ -1,0 +1,178 @@
+"""Checks of a glTF document before any of it is used: every reference, type, count and transform.
+
+One pass over the JSON after parsing, in the spirit of the Khronos validator: an index that points nowhere, a
+componentType or type that does not exist, a negative count or offset, a sparse accessor larger than its
+accessor, a non-finite transform or a node graph that is not a forest is refused with one message that says
+where (``nodes[3].children[0]: node 9 does not exist``). The readers after it can index without fear, and
+nothing dangling is written back out.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..errors import NormalkitError
+
+COMPONENT_TYPES = {5120, 5121, 5122, 5123, 5125, 5126}
+COMPONENT_SIZE = {5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4}
+TYPE_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+INDEX_TYPES = {5121, 5123, 5125}
+#: accessors without a bufferView are zeros of their full size: at most this many bytes of them, in all
+MAX_ZERO_BYTES = 1 << 28
+
+
+class _Check:
+    def __init__(self, doc, path: Path):
+        self.doc, self.path = doc, path
+
+    def fail(self, where: str, problem: str) -> NormalkitError:
+        return NormalkitError(f"{self.path}: {where}: {problem}")
+
+    def ref(self, where: str, index, kind: str) -> None:
+        items = getattr(self.doc, kind) or []
+        if index is None:
+            return
+        if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(items):
+            raise self.fail(where, f"{kind[:-1]} {index!r} does not exist ({len(items)} in the file)")
+
+    def whole(self, where: str, value, *, lo: int = 0) -> None:
+        if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < lo):
+            raise self.fail(where, f"expected a whole number >= {lo}, got {value!r}")
+
+    def numbers(self, where: str, values, count: int) -> None:
+        if values is None:
+            return
+        ok = isinstance(values, (list, tuple)) and len(values) == count and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
+        if not ok:
+            raise self.fail(where, f"expected {count} finite numbers")
+
+
+def check_document(doc, path: Path) -> None:
+    """Raise :class:`NormalkitError` naming the first problem of ``doc`` (a pygltflib.GLTF2), if any."""
+    c = _Check(doc, path)
+    for i, b in enumerate(doc.buffers or []):
+        c.whole(f"buffers[{i}].byteLength", b.byteLength, lo=1)
+    for i, v in enumerate(doc.bufferViews or []):
+        w = f"bufferViews[{i}]"
+        if v.buffer is None:
+            raise c.fail(w, "has no buffer")
+        c.ref(f"{w}.buffer", v.buffer, "buffers")
+        c.whole(f"{w}.byteOffset", v.byteOffset)
+        c.whole(f"{w}.byteLength", v.byteLength, lo=1)
+        if v.byteStride is not None and (not isinstance(v.byteStride, int) or not 4 <= v.byteStride <= 252
+                                         or v.byteStride % 4):
+            raise c.fail(f"{w}.byteStride", f"expected a multiple of 4 from 4 to 252, got {v.byteStride!r}")
+    zero_bytes = 0
+    for i, a in enumerate(doc.accessors or []):
+        w = f"accessors[{i}]"
+        if a.componentType not in COMPONENT_TYPES:
+            raise c.fail(f"{w}.componentType", f"{a.componentType!r} is not a glTF component type")
+        if a.type not in TYPE_COMPONENTS:
+            raise c.fail(f"{w}.type", f"{a.type!r} is not a glTF accessor type")
+        c.whole(f"{w}.count", a.count, lo=1)
+        c.whole(f"{w}.byteOffset", a.byteOffset)
+        c.ref(f"{w}.bufferView", a.bufferView, "bufferViews")
+        size = a.count * COMPONENT_SIZE[a.componentType] * TYPE_COMPONENTS[a.type]
+        if a.bufferView is None:
+            zero_bytes += size
+            if zero_bytes > MAX_ZERO_BYTES:
+                raise c.fail(w, f"accessors without a bufferView would take {zero_bytes} bytes of zeros "
+                                f"(at most {MAX_ZERO_BYTES})")
+        sp = a.sparse
+        if sp is not None:
+            c.whole(f"{w}.sparse.count", sp.count, lo=1)
+            if sp.count > a.count:
+                raise c.fail(f"{w}.sparse.count", f"{sp.count} substitutions for {a.count} elements")
+            if sp.indices is None or sp.values is None or sp.indices.bufferView is None or \
+                    sp.values.bufferView is None:
+                raise c.fail(f"{w}.sparse", "needs indices and values, each with a bufferView")
+            c.ref(f"{w}.sparse.indices.bufferView", sp.indices.bufferView, "bufferViews")
+            c.ref(f"{w}.sparse.values.bufferView", sp.values.bufferView, "bufferViews")
+            c.whole(f"{w}.sparse.indices.byteOffset", sp.indices.byteOffset)
+            c.whole(f"{w}.sparse.values.byteOffset", sp.values.byteOffset)
+            if sp.indices.componentType not in INDEX_TYPES:
+                raise c.fail(f"{w}.sparse.indices.componentType", f"{sp.indices.componentType!r} is not an "
+                                                                   "unsigned integer type")
+    for i, im in enumerate(doc.images or []):
+        c.ref(f"images[{i}].bufferView", im.bufferView, "bufferViews")
+    for i, t in enumerate(doc.textures or []):
+        c.ref(f"textures[{i}].source", t.source, "images")
+        c.ref(f"textures[{i}].sampler", t.sampler, "samplers")
+    for i, m in enumerate(doc.materials or []):
+        pbr = m.pbrMetallicRoughness
+        infos = {"normalTexture": m.normalTexture, "occlusionTexture": m.occlusionTexture,
+                 "emissiveTexture": m.emissiveTexture}
+        if pbr is not None:
+            infos.update(baseColorTexture=pbr.baseColorTexture, metallicRoughnessTexture=pbr.metallicRoughnessTexture)
+            c.numbers(f"materials[{i}].pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor, 4)
+        for name, info in infos.items():
+            if info is not None:
+                c.ref(f"materials[{i}].{name}.index", info.index, "textures")
+                c.whole(f"materials[{i}].{name}.texCoord", info.texCoord)
+        nt = m.normalTexture
+        if nt is not None and nt.scale is not None and not (isinstance(nt.scale, (int, float))
+                                                          and math.isfinite(nt.scale)):
+            raise c.fail(f"materials[{i}].normalTexture.scale", f"expected a finite number, got {nt.scale!r}")
+    for mi, mesh in enumerate(doc.meshes or []):
+        if not mesh.primitives:
+            raise c.fail(f"meshes[{mi}]", "has no primitives")
+        for pi, prim in enumerate(mesh.primitives):
+            w = f"meshes[{mi}].primitives[{pi}]"
+            c.ref(f"{w}.material", prim.material, "materials")
+            c.ref(f"{w}.indices", prim.indices, "accessors")
+            if prim.indices is not None:
+                acc = doc.accessors[prim.indices]
+                if acc.componentType not in INDEX_TYPES or acc.type != "SCALAR":
+                    raise c.fail(f"{w}.indices", "must be an unsigned integer SCALAR accessor")
+            for name, want in (("POSITION", "VEC3"), ("NORMAL", "VEC3"), ("TANGENT", "VEC4")):
+                k = getattr(prim.attributes, name, None)
+                c.ref(f"{w}.attributes.{name}", k, "accessors")
+                if k is not None and (doc.accessors[k].type != want or doc.accessors[k].componentType != 5126):
+                    raise c.fail(f"{w}.attributes.{name}", f"must be a float {want} accessor")
+            for k in range(8):
+                uv = getattr(prim.attributes, f"TEXCOORD_{k}", None)
+                c.ref(f"{w}.attributes.TEXCOORD_{k}", uv, "accessors")
+                if uv is not None and doc.accessors[uv].type != "VEC2":
+                    raise c.fail(f"{w}.attributes.TEXCOORD_{k}", "must be a VEC2 accessor")
+    nodes = doc.nodes or []
+    parent: dict[int, int] = {}
+    for ni, node in enumerate(nodes):
+        w = f"nodes[{ni}]"
+        c.ref(f"{w}.mesh", node.mesh, "meshes")
+        c.ref(f"{w}.skin", node.skin, "skins")
+        c.numbers(f"{w}.matrix", node.matrix, 16)
+        c.numbers(f"{w}.translation", node.translation, 3)
+        c.numbers(f"{w}.rotation", node.rotation, 4)
+        c.numbers(f"{w}.scale", node.scale, 3)
+        for k, child in enumerate(node.children or []):
+            c.ref(f"{w}.children[{k}]", child, "nodes")
+            if child in parent or child == ni:
+                raise c.fail(f"{w}.children[{k}]", f"node {child} already has a parent: the nodes must form trees")
+            parent[child] = ni
+    for ni in range(len(nodes)):  # every chain of parents ends: no cycles
+        seen, n = set(), ni
+        while n in parent:
+            if n in seen:
+                raise c.fail(f"nodes[{ni}]", "is part of a cycle of children")
+            seen.add(n)
+            n = parent[n]
+    if doc.scene is not None:
+        c.ref("scene", doc.scene, "scenes")
+    for si, sc in enumerate(doc.scenes or []):
+        for k, root in enumerate(sc.nodes or []):
+            c.ref(f"scenes[{si}].nodes[{k}]", root, "nodes")
+            if root in parent:
+                raise c.fail(f"scenes[{si}].nodes[{k}]", f"node {root} is a child of node {parent[root]}, not a root")
+    for ai, anim in enumerate(doc.animations or []):
+        for k, s in enumerate(anim.samplers or []):
+            c.ref(f"animations[{ai}].samplers[{k}].input", s.input, "accessors")
+            c.ref(f"animations[{ai}].samplers[{k}].output", s.output, "accessors")
+        for k, ch in enumerate(anim.channels or []):
+            if ch.target is not None:
+                c.ref(f"animations[{ai}].channels[{k}].target.node", ch.target.node, "nodes")
+    for si, skin in enumerate(doc.skins or []):
+        c.ref(f"skins[{si}].inverseBindMatrices", skin.inverseBindMatrices, "accessors")
+        for k, j in enumerate(skin.joints or []):
+            c.ref(f"skins[{si}].joints[{k}]", j, "nodes")
