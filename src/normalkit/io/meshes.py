@@ -67,8 +67,8 @@ def _precheck(path: Path) -> None:
             raise NormalkitError(f"{path}: not a PLY file (no 'ply' ... 'end_header' header)")
         header = blob[:end].decode("latin-1").split("\n")
         counts: dict[str, int] = {}
-        for line in header:
-            parts = line.split()
+        for text in header:
+            parts = text.split()
             if len(parts) == 3 and parts[0] == "element":
                 try:
                     counts[parts[1]] = int(parts[2])
