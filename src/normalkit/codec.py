@@ -93,7 +93,11 @@ def renormalize(normals: NDArray) -> NDArray:
     _check_vectors(normals)
     n = np.asarray(normals, dtype=np.float32)
     # elementwise in a fixed order (not einsum or BLAS), so every CPU gives the same bits
-    length = np.sqrt(n[..., 0] * n[..., 0] + n[..., 1] * n[..., 1] + n[..., 2] * n[..., 2])
+    with np.errstate(over="ignore"):
+        length = np.sqrt(n[..., 0] * n[..., 0] + n[..., 1] * n[..., 1] + n[..., 2] * n[..., 2])
+    huge = ~np.isfinite(length)  # components near float32's limit: their squares overflow
+    if huge.any():
+        length[huge] = np.linalg.norm(n[huge].astype(np.float64), axis=-1)
     out = np.empty_like(n)
     ok = length > 1e-12
     np.divide(n, length[..., None], out=out, where=ok[..., None])

@@ -58,6 +58,9 @@ class _Reader:
     def _check_glb(self, blob: bytes) -> None:
         if len(blob) < 20 or blob[:4] != b"glTF":
             raise NormalkitError(f"{self.path}: not a GLB file (bad header)")
+        version = struct.unpack_from("<I", blob, 4)[0]
+        if version != 2:
+            raise NormalkitError(f"{self.path}: GLB container version {version}; glTF 2.0 files use version 2")
         total = struct.unpack_from("<I", blob, 8)[0]
         if total > len(blob):
             raise NormalkitError(f"{self.path}: truncated GLB: header says {total} bytes, file has {len(blob)}")

@@ -36,7 +36,9 @@ class _Check:
         if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(items):
             raise self.fail(where, f"{kind[:-1]} {index!r} does not exist ({len(items)} in the file)")
 
-    def whole(self, where: str, value, *, lo: int = 0) -> None:
+    def whole(self, where: str, value, *, lo: int = 0, required: bool = False) -> None:
+        if value is None and required:
+            raise self.fail(where, "is required")
         if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < lo):
             raise self.fail(where, f"expected a whole number >= {lo}, got {value!r}")
 
@@ -53,14 +55,14 @@ def check_document(doc, path: Path) -> None:
     """Raise :class:`NormalkitError` naming the first problem of ``doc`` (a pygltflib.GLTF2), if any."""
     c = _Check(doc, path)
     for i, b in enumerate(doc.buffers or []):
-        c.whole(f"buffers[{i}].byteLength", b.byteLength, lo=1)
+        c.whole(f"buffers[{i}].byteLength", b.byteLength, lo=1, required=True)
     for i, v in enumerate(doc.bufferViews or []):
         w = f"bufferViews[{i}]"
         if v.buffer is None:
             raise c.fail(w, "has no buffer")
         c.ref(f"{w}.buffer", v.buffer, "buffers")
         c.whole(f"{w}.byteOffset", v.byteOffset)
-        c.whole(f"{w}.byteLength", v.byteLength, lo=1)
+        c.whole(f"{w}.byteLength", v.byteLength, lo=1, required=True)
         if v.byteStride is not None and (not isinstance(v.byteStride, int) or not 4 <= v.byteStride <= 252
                                          or v.byteStride % 4):
             raise c.fail(f"{w}.byteStride", f"expected a multiple of 4 from 4 to 252, got {v.byteStride!r}")
@@ -71,7 +73,7 @@ def check_document(doc, path: Path) -> None:
             raise c.fail(f"{w}.componentType", f"{a.componentType!r} is not a glTF component type")
         if a.type not in TYPE_COMPONENTS:
             raise c.fail(f"{w}.type", f"{a.type!r} is not a glTF accessor type")
-        c.whole(f"{w}.count", a.count, lo=1)
+        c.whole(f"{w}.count", a.count, lo=1, required=True)
         c.whole(f"{w}.byteOffset", a.byteOffset)
         c.ref(f"{w}.bufferView", a.bufferView, "bufferViews")
         size = a.count * COMPONENT_SIZE[a.componentType] * TYPE_COMPONENTS[a.type]
@@ -82,7 +84,7 @@ def check_document(doc, path: Path) -> None:
                                 f"(at most {MAX_ZERO_BYTES})")
         sp = a.sparse
         if sp is not None:
-            c.whole(f"{w}.sparse.count", sp.count, lo=1)
+            c.whole(f"{w}.sparse.count", sp.count, lo=1, required=True)
             if sp.count > a.count:
                 raise c.fail(f"{w}.sparse.count", f"{sp.count} substitutions for {a.count} elements")
             if sp.indices is None or sp.values is None or sp.indices.bufferView is None or \

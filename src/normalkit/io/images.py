@@ -179,11 +179,13 @@ def _read_exr(path: Path, max_pixels: int) -> tuple[NDArray, dict[str, str]]:
     except Exception as exc:
         raise _fail(path, f"not a readable EXR file ({exc})") from None
     _check_size(path, int(x1 - x0 + 1), int(y1 - y0 + 1), max_pixels)
-    try:
+    try:  # OpenEXR raises ValueError, RuntimeError and others for damaged files
         f = OpenEXR.File(str(path), separate_channels=True)
+        channels = {k.split(".")[-1].upper(): v.pixels for k, v in f.channels().items()}
     except Exception as exc:
-        raise _fail(path, f"not a readable EXR file ({exc})") from None
-    channels = {k.split(".")[-1].upper(): v.pixels for k, v in f.channels().items()}
+        raise _fail(path, f"not a readable EXR file ({str(exc)[:200]})") from None
+    if not channels or any(c is None or np.ndim(c) != 2 for c in channels.values()):
+        raise _fail(path, "not a readable EXR file (no pixel data)")
     order = [c for c in ("R", "G", "B", "A") if c in channels]
     if not order:
         order = ["Y"] if "Y" in channels else sorted(channels)

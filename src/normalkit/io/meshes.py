@@ -32,25 +32,34 @@ def _read_trimesh(path: Path) -> Scene:
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise NormalkitError(f"{path}: not a readable {path.suffix[1:].upper()} file ({type(exc).__name__}: {exc})") \
             from None
-    instances = []
-    for node in ts.graph.nodes_geometry:
-        world, name = ts.graph[node]
-        g = ts.geometry[name]
-        if not hasattr(g, "faces") or len(g.faces) == 0:
-            continue
-        normals = np.asarray(g.vertex_normals) if "vertex_normals" in g._cache else None  # only the file's own
-        uv = getattr(g.visual, "uv", None)
-        uvs = [] if uv is None or len(uv) != len(g.vertices) else [np.stack([uv[:, 0], 1.0 - uv[:, 1]], -1)]
-        if normals is not None and not (np.einsum("ij,ij->i", normals, normals) > 1e-12).all():
-            raise NormalkitError(f"{path}: holds zero-length vertex normals; remove them to have them computed")
-        try:
-            mesh = Mesh(positions=g.vertices, faces=g.faces, normals=normals, uvs=uvs, material=0, name=str(name))
-        except NormalkitError as exc:
-            raise NormalkitError(f"{path}: {exc}") from None
-        instances.append(Instance(mesh, np.asarray(world, float), (-1, -1)))
+    try:  # trimesh computes attributes lazily: its errors for a damaged file can surface here too
+        instances = [inst for node in ts.graph.nodes_geometry if (inst := _instance(path, ts, node)) is not None]
+    except NormalkitError:
+        raise
+    except Exception as exc:
+        raise NormalkitError(f"{path}: not a readable {path.suffix[1:].upper()} file ({type(exc).__name__}: {exc})") \
+            from None
     if not instances:
         raise NormalkitError(f"{path}: holds no triangles")
     return Scene(instances=instances, materials=[Material(name="default")], path=str(path))
+
+
+def _instance(path: Path, ts, node) -> Instance | None:
+    world, name = ts.graph[node]
+    g = ts.geometry[name]
+    if not hasattr(g, "faces") or len(g.faces) == 0:
+        return None
+    normals = np.asarray(g.vertex_normals) if "vertex_normals" in g._cache else None  # only the file's own
+    uv = getattr(g.visual, "uv", None)
+    ok = uv is not None and np.ndim(uv) == 2 and np.shape(uv)[1] >= 2 and len(uv) == len(g.vertices)
+    uvs = [np.stack([uv[:, 0], 1.0 - uv[:, 1]], -1)] if ok and uv is not None else []
+    if normals is not None and not (np.einsum("ij,ij->i", normals, normals) > 1e-12).all():
+        raise NormalkitError(f"{path}: holds zero-length vertex normals; remove them to have them computed")
+    try:
+        mesh = Mesh(positions=g.vertices, faces=g.faces, normals=normals, uvs=uvs, material=0, name=str(name))
+    except NormalkitError as exc:
+        raise NormalkitError(f"{path}: {exc}") from None
+    return Instance(mesh, np.asarray(world, float), (-1, -1))
 
 
 def _precheck(path: Path) -> None:

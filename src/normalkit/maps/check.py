@@ -64,6 +64,8 @@ def detect_convention(normals: NDArray) -> tuple[str, float]:
 def seam_ratio(normals: NDArray) -> float:
     """How much larger the jump across the wrap-around edges is than between interior neighbours."""
     n = np.asarray(normals, np.float32)
+    if min(n.shape[:2]) < 2:  # no interior neighbours on some axis: nothing to compare the seam with
+        return float("nan")
     inner = np.concatenate([np.abs(np.diff(n, axis=1)).ravel(), np.abs(np.diff(n, axis=0)).ravel()])
     seam = np.concatenate([np.abs(n[:, 0] - n[:, -1]).ravel(), np.abs(n[0, :] - n[-1, :]).ravel()])
     ref = float(np.mean(inner))
@@ -76,7 +78,7 @@ def check_map(raw: NDArray) -> MapReport:
     """Measure a normal map as read, *before* renormalising: (H, W, 3) float in [-1, 1], Y+."""
     _check_vectors(raw)
     n = np.asarray(raw, np.float32)
-    length = np.linalg.norm(n, axis=-1)
+    length = np.linalg.norm(n.astype(np.float64), axis=-1)  # float64: values near 1e38 do not overflow
     unit = {"mean": float(length.mean()), "min": float(length.min()), "max": float(length.max())}
     z_bad = float(np.mean(n[..., 2] <= 0))
     convention, confidence = detect_convention(n)

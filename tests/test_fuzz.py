@@ -1,0 +1,224 @@
+"""Bad input as a class: every reader, fed valid files and mutations of them, raises NormalkitError or succeeds.
+
+Strategies build a valid file of each kind (PNG 8/16, JPEG, TGA, TIFF, EXR, NPY, GLB, glTF, OBJ, PLY), then
+mutate it: truncation, bit flips, overwritten byte runs, lying lengths (a large or negative 32-bit number put
+at a random offset), and for glTF a random field of the JSON set to a value of the wrong kind. The contract
+(never another exception type, bounded time, bounded memory) is asserted, never a message.
+
+``make test`` runs a CI-sized number of cases (FUZZ_EXAMPLES, default 120 per reader); ``make fuzz`` runs
+many more (docs/hardening.md has its figures).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import struct
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, Verbosity, given, settings
+from hypothesis import strategies as st
+
+from normalkit.errors import NormalkitError
+
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "120"))
+FUZZ = settings(max_examples=EXAMPLES, deadline=10_000, print_blob=False, verbosity=Verbosity.quiet,
+                derandomize=not os.environ.get("FUZZ_RANDOM"),
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
+                                       HealthCheck.data_too_large])
+LIMIT = 1 << 20  # a pixel limit small enough that a bomb cannot hurt: NORMALKIT_MAX_PIXELS while fuzzing
+
+
+# ---------------------------------------------------------------- valid files
+def _image(kind: str) -> tuple[str, bytes]:
+    import cv2
+    from PIL import Image as PILImage
+
+    from normalkit.io.png import encode_png
+
+    rng = np.random.default_rng(len(kind))
+    rgb = rng.integers(0, 256, (12, 10, 3), dtype=np.uint8)
+    if kind == "png8":
+        return ".png", encode_png(rgb, text={"normalkit:convention": "opengl"})
+    if kind == "png16":
+        return ".png", encode_png((rgb.astype(np.uint16) * 257)[..., :1])
+    if kind == "jpg":
+        return ".jpg", cv2.imencode(".jpg", rgb)[1].tobytes()
+    if kind == "tga":
+        buf = io.BytesIO()
+        PILImage.fromarray(rgb).save(buf, format="TGA")
+        return ".tga", buf.getvalue()
+    if kind == "tif":
+        return ".tif", cv2.imencode(".tif", (rgb.astype(np.uint16) * 257))[1].tobytes()
+    if kind == "npy":
+        buf = io.BytesIO()
+        np.save(buf, rgb.astype(np.float32) / 255)
+        return ".npy", buf.getvalue()
+    raise AssertionError(kind)
+
+
+def _exr(tmp: Path) -> bytes:
+    from normalkit.io import write_image
+
+    p = write_image(tmp / "valid.exr", np.random.default_rng(1).random((6, 5, 3)).astype(np.float32), overwrite=True)
+    return p.read_bytes()
+
+
+def _gltf(tmp: Path, suffix: str) -> bytes:
+    from normalkit.io import write_gltf
+    from normalkit.mesh import uv_sphere
+    from normalkit.scene import Instance, Scene
+    from normalkit.tangents import compute_tangents
+
+    m, _ = compute_tangents(uv_sphere(3, 4))
+    return write_gltf(tmp / f"valid{suffix}", Scene(instances=[Instance(m, np.eye(4))]), overwrite=True).read_bytes()
+
+
+OBJ = (b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n"
+       b"f 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
+PLY = (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+       b"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+
+
+# ---------------------------------------------------------------- mutations
+@st.composite
+def mutated(draw, blob: bytes) -> bytes:
+    data = bytearray(blob)
+    for _ in range(draw(st.integers(1, 4))):
+        kind = draw(st.sampled_from(["truncate", "flip", "overwrite", "lie", "keep"]))
+        if not data:
+            break
+        at = draw(st.integers(0, len(data) - 1))
+        if kind == "truncate":
+            del data[at:]
+        elif kind == "flip":
+            data[at] ^= 1 << draw(st.integers(0, 7))
+        elif kind == "overwrite":
+            run = draw(st.binary(min_size=1, max_size=16))
+            data[at:at + len(run)] = run
+        elif kind == "lie":
+            value = draw(st.sampled_from([0, 1, 0x7FFFFFFF, 0xFFFFFFFF, 100000, 1 << 24]))
+            data[at:at + 4] = struct.pack(draw(st.sampled_from([">I", "<I"])), value)
+    return bytes(data)
+
+
+def _contract(read, path: Path, blob: bytes) -> None:
+    """read(path) succeeds or raises NormalkitError; memory stays within a bounded multiple of the file."""
+    path.write_bytes(blob)
+    tracemalloc.start()
+    try:
+        read(path)
+    except NormalkitError:
+        pass
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    assert peak <= 64 * 2**20 + 64 * len(blob), f"peak {peak} bytes for a file of {len(blob)}"
+
+
+@pytest.fixture(autouse=True)
+def small_pixel_limit(monkeypatch):
+    monkeypatch.setenv("NORMALKIT_MAX_PIXELS", str(LIMIT))
+
+
+@pytest.mark.parametrize("kind", ["png8", "png16", "jpg", "tga", "tif", "npy"])
+def test_image_readers(kind, tmp_path_factory):
+    from normalkit.io import read_image, read_normal_map
+
+    suffix, valid = _image(kind)
+    folder = tmp_path_factory.mktemp(kind)
+
+    @FUZZ
+    @given(mutated(valid))
+    def check(blob):
+        _contract(read_image, folder / f"f{suffix}", blob)
+        _contract(read_normal_map, folder / f"g{suffix}", blob)
+
+    check()
+
+
+def test_exr_reader(tmp_path_factory):
+    from normalkit.io import read_image
+
+    folder = tmp_path_factory.mktemp("exr")
+    valid = _exr(folder)
+
+    @FUZZ
+    @given(mutated(valid))
+    def check(blob):
+        _contract(read_image, folder / "f.exr", blob)
+
+    check()
+
+
+@pytest.mark.parametrize("suffix", [".glb", ".gltf"])
+def test_gltf_reader_bytes(suffix, tmp_path_factory):
+    from normalkit.io import load_scene
+
+    folder = tmp_path_factory.mktemp(suffix[1:])
+    valid = _gltf(folder, suffix)
+
+    @FUZZ
+    @given(mutated(valid))
+    def check(blob):
+        _contract(load_scene, folder / f"f{suffix}", blob)
+
+    check()
+
+
+_VALUES = st.one_of(st.integers(-3, 3), st.sampled_from([2**31, 2**53, -(2**31), 10**12]), st.floats(),
+                    st.text(max_size=4), st.none(), st.lists(st.integers(-2, 5), max_size=4), st.booleans())
+
+
+def _paths(doc, prefix=()):
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield prefix + (k,)
+            yield from _paths(v, prefix + (k,))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            yield prefix + (i,)
+            yield from _paths(v, prefix + (i,))
+
+
+def test_gltf_reader_fields(tmp_path_factory):
+    """The accessor decoder and every reference: one JSON field of a valid glTF set to a value of any kind."""
+    from normalkit.io import load_scene
+
+    folder = tmp_path_factory.mktemp("fields")
+    doc = json.loads(_gltf(folder, ".gltf"))
+    paths = [p for p in _paths(doc) if "uri" not in p and "asset" not in p]
+
+    @FUZZ
+    @given(st.lists(st.tuples(st.sampled_from(paths), _VALUES), min_size=1, max_size=3))
+    def check(edits):
+        d = json.loads(json.dumps(doc))
+        for path, value in edits:
+            node = d
+            try:
+                for k in path[:-1]:
+                    node = node[k]
+                node[path[-1]] = value
+            except (KeyError, IndexError, TypeError):
+                continue
+        _contract(load_scene, folder / "f.gltf", json.dumps(d, allow_nan=True).encode())
+
+    check()
+
+
+@pytest.mark.parametrize("suffix, valid", [(".obj", OBJ), (".ply", PLY)])
+def test_mesh_text_readers(suffix, valid, tmp_path_factory):
+    from normalkit.io import load_scene
+
+    folder = tmp_path_factory.mktemp(suffix[1:])
+
+    @FUZZ
+    @given(mutated(valid))
+    def check(blob):
+        _contract(load_scene, folder / f"f{suffix}", blob)
+
+    check()
