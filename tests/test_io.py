@@ -156,3 +156,29 @@ def test_written_files_get_the_usual_mode(tmp_path):
     finally:
         os.umask(mask)
     assert stat.S_IMODE(p.stat().st_mode) == 0o644
+
+
+def test_png_blocks_join_into_one_zlib_stream():
+    """The writer deflates blocks of rows in threads; the joined stream and its combined Adler-32 are what
+    zlib itself reads back (and the combine rule equals zlib's checksum of the concatenation)."""
+    import zlib
+
+    from normalkit.io.png import adler32_combine, encode_png
+
+    rng = np.random.default_rng(3)
+    for a, b in ((b"", b"x"), (b"abc", b""), (rng.bytes(70000), rng.bytes(123457))):
+        assert adler32_combine(zlib.adler32(a), zlib.adler32(b), len(b)) == zlib.adler32(a + b)
+    img = rng.integers(0, 65536, (1500, 400, 3), dtype=np.uint16)
+    blob = encode_png(img, compression=1)
+    import cv2
+
+    back = cv2.imdecode(np.frombuffer(blob, np.uint8), cv2.IMREAD_UNCHANGED)[..., ::-1]
+    assert np.array_equal(back, img)
+    import struct
+
+    pos, idat = 8, b""
+    while pos < len(blob):
+        length, kind = struct.unpack(">I4s", blob[pos:pos + 8])
+        idat += blob[pos + 8:pos + 8 + length] if kind == b"IDAT" else b""
+        pos += 12 + length
+    assert len(zlib.decompress(idat)) == 1500 * (400 * 6 + 1)  # zlib checks the combined Adler-32

@@ -40,10 +40,12 @@ def _generate_job(src: Path, dst: Path, *, args: argparse.Namespace, warn: IO[st
         else:
             height = height_from_image(image.pixels, source=args.source, invert=args.invert, blur=args.blur,
                                        dequantize=args.dequantize, edges=args.edges)
+        del image  # a 16384² RGB image is 0.8 GB: free it before the normals are made
         scales = args.detail or (_float_list(args.scales, "--scales") if args.scales else None)
         result = normals_from_height(height, strength=args.strength, kernel=args.kernel, edges=args.edges,
                                      scales=scales, min_z=args.min_z, y=args.y,
                                      bits=args.bits if integer else None, dither=args.dither)
+    del height
     return write_image(dst, result, compression=args.compression, meta=convention_meta(args.y),
                        overwrite=args.force)
 

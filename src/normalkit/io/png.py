@@ -52,29 +52,50 @@ def _adler32(data: memoryview) -> int:
     try:
         from isal import isal_zlib
 
-        return int(isal_zlib.adler32(data))  # 5x faster than zlib's
+        return int(isal_zlib.adler32(data)) & 0xFFFFFFFF  # 5x faster than zlib's
     except ImportError:  # pragma: no cover
         return zlib.adler32(data)
 
 
-def _deflate_parallel(data: memoryview, level: int, workers: int) -> bytes:
-    n = len(data)
-    segments = max(1, min(4 * workers, n // (1 << 20)))
-    bounds = [n * i // segments for i in range(segments + 1)]
+def adler32_combine(a1: int, a2: int, len2: int) -> int:
+    """The Adler-32 of A + B from those of A and B and the length of B (zlib's adler32_combine)."""
+    base = 65521
+    rem = len2 % base
+    s1 = a1 & 0xFFFF
+    s2 = (rem * s1) % base
+    s1 = (s1 + (a2 & 0xFFFF) + base - 1) % base
+    s2 = (s2 + (a1 >> 16) + (a2 >> 16) + base - rem) % base
+    return (s2 << 16) | s1
 
-    def compress(i: int) -> bytes:
+
+def _deflate_rows(rows: NDArray, bpp: int, level: int, workers: int) -> bytes:
+    """Filter and deflate blocks of rows in threads: no filtered copy of the whole image is ever made.
+
+    Each block is filtered, compressed and check-summed on its own; the deflate streams are joined with
+    sync flushes and the Adler-32 values combined, which gives one ordinary zlib stream.
+    """
+    h, n = rows.shape
+    segments = max(1, min(4 * workers, h * (n + 1) // (1 << 20), h))
+    bounds = [h * i // segments for i in range(segments + 1)]
+
+    def compress(i: int) -> tuple[bytes, int, int]:
+        block = _sub_filter(rows[bounds[i]:bounds[i + 1]], bpp).reshape(-1).data
         c = _compressor(level)
-        out = c.compress(data[bounds[i]:bounds[i + 1]])
-        return out + c.flush(zlib.Z_FINISH if i == segments - 1 else zlib.Z_SYNC_FLUSH)
+        out = c.compress(block)
+        out += c.flush(zlib.Z_FINISH if i == segments - 1 else zlib.Z_SYNC_FLUSH)
+        return out, _adler32(block), len(block)
 
     if segments == 1:
         parts = [compress(0)]
     else:
         with ThreadPoolExecutor(workers) as pool:
             parts = list(pool.map(compress, range(segments)))
+    check = parts[0][1]
+    for _, a, length in parts[1:]:
+        check = adler32_combine(check, a, length)
     # zlib header for a 32K window (0x78) with a check value, then raw deflate, then Adler-32.
     header = bytes([0x78, 0x01 if level <= 1 else 0x9C if level <= 6 else 0xDA])
-    return header + b"".join(parts) + struct.pack(">I", _adler32(data))
+    return header + b"".join(p for p, _, _ in parts) + struct.pack(">I", check)
 
 
 def encode_png(image: NDArray, *, compression: int = 1, text: dict[str, str] | None = None) -> bytes:
@@ -94,8 +115,7 @@ def encode_png(image: NDArray, *, compression: int = 1, text: dict[str, str] | N
     depth = 8 * a.dtype.itemsize
     raw_bytes = a.astype(">u2", copy=False).view(np.uint8) if depth == 16 else a
     rows = raw_bytes.reshape(h, w * c * a.dtype.itemsize)
-    filtered = _sub_filter(rows, c * a.dtype.itemsize)
-    idat = _deflate_parallel(filtered.reshape(-1).data, compression, os.cpu_count() or 1)
+    idat = _deflate_rows(rows, c * a.dtype.itemsize, compression, os.cpu_count() or 1)
     out = [_SIGNATURE, _chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, _COLOR_TYPE[c], 0, 0, 0))]
     for key, value in (text or {}).items():
         out.append(_chunk(b"tEXt", key.encode("latin-1") + b"\0" + value.encode("latin-1")))
