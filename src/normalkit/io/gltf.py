@@ -50,6 +50,8 @@ class _Reader:
         except Exception as exc:
             raise NormalkitError(f"{path}: not a readable glTF file ({type(exc).__name__}: {str(exc)[:200]})") \
                 from None
+        if not isinstance(self.doc, pygltflib.GLTF2):
+            raise NormalkitError(f"{path}: not a readable glTF file (no document in it)")
         from .gltf_check import check_document
 
         check_document(self.doc, path)
@@ -218,6 +220,13 @@ def _local_matrix(node) -> NDArray:
 def read_gltf(path: str | os.PathLike) -> Scene:
     """Read a .gltf or .glb file into a :class:`Scene` (meshes in their own space, world matrices apart)."""
     p = Path(path)
+    try:
+        return _read_gltf(p)
+    except (AttributeError, TypeError, KeyError, IndexError) as exc:  # a value of a kind the checks did not expect
+        raise NormalkitError(f"{p}: malformed glTF document ({type(exc).__name__}: {str(exc)[:160]})") from None
+
+
+def _read_gltf(p: Path) -> Scene:
     r = _Reader(p)
     doc = r.doc
     meshes: dict[tuple[int, int], Mesh] = {}

@@ -51,9 +51,48 @@ class _Check:
             raise self.fail(where, f"expected {count} finite numbers")
 
 
+def _kinds(c: _Check, doc) -> None:
+    """pygltflib parses without a schema: a number where an object belongs stays a number. Check the kinds."""
+    import pygltflib as g
+
+    lists = {"accessors": g.Accessor, "bufferViews": g.BufferView, "buffers": g.Buffer, "meshes": g.Mesh,
+             "nodes": g.Node, "materials": g.Material, "textures": g.Texture, "images": g.Image,
+             "scenes": g.Scene, "samplers": g.Sampler, "skins": g.Skin, "animations": g.Animation}
+    for name, cls in lists.items():
+        items = getattr(doc, name)
+        if items is None:
+            continue
+        if not isinstance(items, list):
+            raise c.fail(name, "expected a list")
+        for i, item in enumerate(items):
+            if not isinstance(item, cls):
+                raise c.fail(f"{name}[{i}]", "expected an object")
+    for mi, mesh in enumerate(doc.meshes or []):
+        if not isinstance(mesh.primitives, list) or not all(isinstance(p, g.Primitive) for p in mesh.primitives):
+            raise c.fail(f"meshes[{mi}].primitives", "expected a list of objects")
+        for pi, prim in enumerate(mesh.primitives):
+            if not isinstance(prim.attributes, g.Attributes):
+                raise c.fail(f"meshes[{mi}].primitives[{pi}].attributes", "expected an object")
+    for i, a in enumerate(doc.accessors or []):
+        if a.sparse is not None and not (isinstance(a.sparse, g.Sparse) and
+                                         isinstance(a.sparse.indices, (g.SparseAccessor, type(None))) and
+                                         isinstance(a.sparse.values, (g.SparseAccessor, type(None)))):
+            raise c.fail(f"accessors[{i}].sparse", "expected an object with indices and values")
+    for i, m in enumerate(doc.materials or []):
+        if m.pbrMetallicRoughness is not None and not isinstance(m.pbrMetallicRoughness, g.PbrMetallicRoughness):
+            raise c.fail(f"materials[{i}].pbrMetallicRoughness", "expected an object")
+    for i, node in enumerate(doc.nodes or []):
+        if node.children is not None and not isinstance(node.children, list):
+            raise c.fail(f"nodes[{i}].children", "expected a list")
+    for i, sc in enumerate(doc.scenes or []):
+        if sc.nodes is not None and not isinstance(sc.nodes, list):
+            raise c.fail(f"scenes[{i}].nodes", "expected a list")
+
+
 def check_document(doc, path: Path) -> None:
     """Raise :class:`NormalkitError` naming the first problem of ``doc`` (a pygltflib.GLTF2), if any."""
     c = _Check(doc, path)
+    _kinds(c, doc)
     for i, b in enumerate(doc.buffers or []):
         c.whole(f"buffers[{i}].byteLength", b.byteLength, lo=1, required=True)
     for i, v in enumerate(doc.bufferViews or []):
@@ -69,9 +108,9 @@ def check_document(doc, path: Path) -> None:
     zero_bytes = 0
     for i, a in enumerate(doc.accessors or []):
         w = f"accessors[{i}]"
-        if a.componentType not in COMPONENT_TYPES:
+        if not isinstance(a.componentType, int) or a.componentType not in COMPONENT_TYPES:
             raise c.fail(f"{w}.componentType", f"{a.componentType!r} is not a glTF component type")
-        if a.type not in TYPE_COMPONENTS:
+        if not isinstance(a.type, str) or a.type not in TYPE_COMPONENTS:
             raise c.fail(f"{w}.type", f"{a.type!r} is not a glTF accessor type")
         c.whole(f"{w}.count", a.count, lo=1, required=True)
         c.whole(f"{w}.byteOffset", a.byteOffset)
@@ -94,7 +133,7 @@ def check_document(doc, path: Path) -> None:
             c.ref(f"{w}.sparse.values.bufferView", sp.values.bufferView, "bufferViews")
             c.whole(f"{w}.sparse.indices.byteOffset", sp.indices.byteOffset)
             c.whole(f"{w}.sparse.values.byteOffset", sp.values.byteOffset)
-            if sp.indices.componentType not in INDEX_TYPES:
+            if not isinstance(sp.indices.componentType, int) or sp.indices.componentType not in INDEX_TYPES:
                 raise c.fail(f"{w}.sparse.indices.componentType", f"{sp.indices.componentType!r} is not an "
                                                                    "unsigned integer type")
     for i, im in enumerate(doc.images or []):

@@ -195,6 +195,39 @@ def _read_exr(path: Path, max_pixels: int) -> tuple[NDArray, dict[str, str]]:
     return a, meta
 
 
+def _read_npy(path: Path, max_pixels: int) -> NDArray:
+    """A numeric (H, W) or (H, W, 1-4) array; the header is checked against the file's size before reading."""
+    fmt = np.lib.format
+    try:
+        with open(path, "rb") as fh:
+            version = fmt.read_magic(fh)
+            if version not in ((1, 0), (2, 0), (3, 0)):
+                raise ValueError(f"unknown format version {version}")
+            head = fh.read(2 if version == (1, 0) else 4)  # the header's length: not past the file's end
+            if len(head) < len(b"xx") or int.from_bytes(head, "little") > path.stat().st_size:
+                raise ValueError("its header is longer than the file")
+            fh.seek(-len(head), 1)
+            read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+            shape, fortran, dtype = read(fh)
+            offset = fh.tell()
+    except Exception as exc:
+        raise _fail(path, f"not a readable .npy array ({str(exc)[:160]})") from None
+    if dtype.kind not in "biuf" or dtype.itemsize > 8:
+        raise _fail(path, f"expected numbers, the array holds {dtype}")
+    if len(shape) not in (2, 3) or (len(shape) == 3 and not 1 <= shape[2] <= 4):
+        raise _fail(path, f"expected an (H, W) or (H, W, 1-4) array, got shape {shape}")
+    _check_size(path, shape[1], shape[0], max_pixels)
+    need = int(np.prod(shape)) * dtype.itemsize
+    if offset + need > path.stat().st_size:
+        raise _fail(path, f"truncated: its header promises {need} bytes of data, the file has "
+                          f"{path.stat().st_size - offset}")
+    try:
+        a = np.load(path, mmap_mode="r", allow_pickle=False)
+        return np.array(a, dtype=a.dtype.newbyteorder("=") if a.dtype.byteorder not in "=|" else a.dtype)
+    except Exception as exc:
+        raise _fail(path, f"not a readable .npy array ({str(exc)[:160]})") from None
+
+
 def convention_meta(y: str | GreenChannel) -> dict[str, str]:
     """The metadata entry that records a normal map's green convention in PNG and EXR files."""
     return {METADATA_KEY: parse_green(y).value}
@@ -231,14 +264,7 @@ def read_image(path: str | os.PathLike, *, max_pixels: int | None = None) -> Ima
         raise _fail(p, "file is empty (0 bytes)")
     meta: dict[str, str] = {}
     if suffix == ".npy":
-        try:
-            a = np.load(p, mmap_mode="r", allow_pickle=False)
-        except Exception as exc:
-            raise _fail(p, f"not a readable .npy array ({exc})") from None
-        if a.ndim not in (2, 3):
-            raise _fail(p, f"expected an (H, W) or (H, W, C) array, got shape {a.shape}")
-        _check_size(p, a.shape[1], a.shape[0], limit)
-        a = np.array(a)
+        a = _read_npy(p, limit)
     elif suffix == ".exr":
         a, meta = _read_exr(p, limit)
     elif suffix == ".tga":
