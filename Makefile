@@ -11,7 +11,7 @@ NEED_NODE := $(shell command -v node >/dev/null && command -v npm >/dev/null || 
 NEED_VENV := $(shell $(PYTHON) -c 'import ensurepip' 2>/dev/null || echo python3-venv)
 DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV))
 
-.PHONY: demo test lint typecheck unit bench sysdeps clean
+.PHONY: demo test lint typecheck unit fuzz bench sysdeps clean
 
 $(STAMP): pyproject.toml | sysdeps
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "normalkit needs Python 3.10+"'
@@ -49,6 +49,10 @@ unit: $(STAMP)
 	$(BIN)/pytest -q
 
 test: sysdeps lint typecheck unit
+
+# The long run of the property-based reader suite: about 10^5 cases (12 readers x 8,500), random seeds.
+fuzz: $(STAMP)
+	FUZZ_EXAMPLES=8500 FUZZ_RANDOM=1 $(BIN)/pytest -q -p no:cacheprovider tests/test_fuzz.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py

@@ -291,3 +291,13 @@ def test_render_says_what_it_drew(tmp_path):
     write_normal_map(nmap, np.dstack([np.zeros((8, 8, 2)), np.ones((8, 8))]).astype(np.float32))
     code, _, err = run("render", str(bare), "-o", str(tmp_path / "b.png"), "--normal-map", str(nmap))
     assert code == 2 and "--normal-map" in err and "UVs" in err and not (tmp_path / "b.png").exists()
+
+
+def test_a_longer_wall_is_framed_whole(tmp_path):
+    pytest.importorskip("moderngl")
+    out = tmp_path / "wall.npy"
+    code, _, err = run("render", "brick-wall", "-o", str(out), "--uv-scale", "3", "--size", "160x90", "--aov", "normal")
+    assert code == 0, err
+    drawn = ~np.isnan(np.load(out)[..., 0])
+    cols = np.flatnonzero(drawn.any(axis=0))
+    assert cols[0] > 0 and cols[-1] < 159 and cols[-1] - cols[0] > 0.8 * 160  # whole, and not tiny

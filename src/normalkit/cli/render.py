@@ -174,8 +174,10 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
         _use_texture(scene, args.albedo, "--albedo", normal=False)
     if camera is None and cam is not None and not (args.scene in walls and args.uv_scale != 1.0):
         camera = Camera(eye=cam[0], target=cam[1])
-    if camera is None:  # frame the scene (a wall made longer by --uv-scale too)
-        camera = frame_bounds(*scene.bounds(), elevation=0.0 if args.scene in walls else 15.0)
+    if camera is None and args.scene in walls:  # a wall made longer by --uv-scale: fit its width and height
+        camera = _facing_camera(scene, size)
+    if camera is None:
+        camera = frame_bounds(*scene.bounds(), elevation=15.0)
     if args.ortho is not None:
         camera.ortho = args.ortho
     if args.fov is not None:
@@ -197,6 +199,21 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
                         "vertex normals: no mesh has a normal map")
     print(f"wrote {args.output} ({size[0]}x{size[1]}, {what})", file=out)
     return 0
+
+
+def _facing_camera(scene, size: tuple[int, int], fov: float = 40.0):
+    """A camera on +Z that fits the scene's width and height into the image, with a 10 % margin."""
+    import numpy as np
+
+    from ..render import Camera
+
+    lo, hi = scene.bounds()
+    half_w, half_h = (hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2
+    t = np.tan(np.radians(fov) / 2)
+    dist = 1.1 * max(half_h / t, half_w / (t * size[0] / size[1])) + hi[2]
+    centre = (lo + hi) / 2
+    return Camera(eye=(float(centre[0]), float(centre[1]), float(dist)),
+                  target=(float(centre[0]), float(centre[1]), float(centre[2])), fov=fov)
 
 
 def cmd_demo(args, out: IO[str], err: IO[str]) -> int:
