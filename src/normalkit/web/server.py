@@ -18,6 +18,7 @@ from urllib.parse import parse_qs, urlparse
 import numpy as np
 
 from ..errors import NormalkitError
+from ..generate.options import DEFAULTS
 
 PREVIEW_SIZE = 384
 MAX_UPLOAD_BYTES = 64 << 20
@@ -53,7 +54,7 @@ class Studio:
             scale = 1.0 / step  # slopes per texel grow when texels grow: keep the look of the full map
         height = height_from_image(img, source=q.get("source", "luminance"), invert=q.get("invert") == "1",
                                    blur=_number(q, "blur", 0.0) * scale)
-        return normals_from_height(height, strength=_number(q, "strength", 16.0) * scale,
+        return normals_from_height(height, strength=_number(q, "strength", DEFAULTS.strength) * scale,
                                    kernel=q.get("kernel", "sobel"), scales=q.get("detail", "none"),
                                    min_z=_number(q, "min_z", 0.0))
 
