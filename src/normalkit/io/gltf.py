@@ -220,14 +220,14 @@ def _local_matrix(node) -> NDArray:
 def read_gltf(path: str | os.PathLike) -> Scene:
     """Read a .gltf or .glb file into a :class:`Scene` (meshes in their own space, world matrices apart)."""
     p = Path(path)
+    r = _Reader(p)  # parses and checks the whole document (io/gltf_check.py): its own errors are not masked
     try:
-        return _read_gltf(p)
+        return _read_gltf(p, r)
     except (AttributeError, TypeError, KeyError, IndexError) as exc:  # a value of a kind the checks did not expect
         raise NormalkitError(f"{p}: malformed glTF document ({type(exc).__name__}: {str(exc)[:160]})") from None
 
 
-def _read_gltf(p: Path) -> Scene:
-    r = _Reader(p)
+def _read_gltf(p: Path, r: _Reader) -> Scene:
     doc = r.doc
     meshes: dict[tuple[int, int], Mesh] = {}
 

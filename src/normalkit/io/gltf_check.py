@@ -75,8 +75,8 @@ def _kinds(c: _Check, doc) -> None:
                 raise c.fail(f"meshes[{mi}].primitives[{pi}].attributes", "expected an object")
     for i, a in enumerate(doc.accessors or []):
         if a.sparse is not None and not (isinstance(a.sparse, g.Sparse) and
-                                         isinstance(a.sparse.indices, (g.SparseAccessor, type(None))) and
-                                         isinstance(a.sparse.values, (g.SparseAccessor, type(None)))):
+                                         isinstance(a.sparse.indices, (g.AccessorSparseIndices, type(None))) and
+                                         isinstance(a.sparse.values, (g.AccessorSparseValues, type(None)))):
             raise c.fail(f"accessors[{i}].sparse", "expected an object with indices and values")
     for i, m in enumerate(doc.materials or []):
         if m.pbrMetallicRoughness is not None and not isinstance(m.pbrMetallicRoughness, g.PbrMetallicRoughness):
