@@ -114,8 +114,9 @@ def test_batch_goes_on_past_a_bad_file_and_exits_1(tmp_path, height_png):
     dst.mkdir()
     code, _, err = run("generate", str(src / "*.png"), "-o", str(dst))
     assert code == 1
-    assert sorted(p.name for p in dst.iterdir()) == ["h0_normal.png", "h1_normal.png", "h2_normal.png"]
-    assert "1 of 4 file(s) failed" in err and "broken.png" in err
+    names = sorted(p.name for p in dst.iterdir() if p.name != ".normalkit-ledger.jsonl")
+    assert names == ["h0_normal.png", "h1_normal.png", "h2_normal.png"]
+    assert "1 of 4 job(s) failed" in err and "broken.png" in err
 
 
 def test_usage_errors(tmp_path):

@@ -34,15 +34,20 @@ def textures(tmp_path):
     return src
 
 
+def names(folder):
+    """What a user sees in a folder (the batch's ledger is a dotfile)."""
+    return sorted(p.name for p in folder.iterdir() if p.name != ".normalkit-ledger.jsonl")
+
+
 def test_readme_batch_example_makes_the_folder(tmp_path, textures):
     out = tmp_path / "out"
     code, _, err = run("generate", str(textures / "*.png"), "-o", f"{out}/")
     assert code == 0, err
-    assert sorted(p.name for p in out.iterdir()) == ["t00_normal.png", "t01_normal.png", "t02_normal.png"]
+    assert names(out) == ["t00_normal.png", "t01_normal.png", "t02_normal.png"]
     # convert keeps the names: t00_normal.png stays t00_normal.png in the new folder
     code, _, err = run("convert", str(out / "*.png"), "-o", str(tmp_path / "dx"), "--to", "directx")
     assert code == 0, err
-    assert sorted(p.name for p in (tmp_path / "dx").iterdir()) == sorted(p.name for p in out.iterdir())
+    assert names(tmp_path / "dx") == names(out)
     # a single input with a trailing slash is a folder too
     code, _, err = run("generate", str(textures / "t00.png"), "-o", f"{tmp_path / 'one'}/")
     assert code == 0 and (tmp_path / "one" / "t00_normal.png").exists(), err
@@ -64,7 +69,7 @@ def test_batch_checks_every_output_before_the_first_job(tmp_path, textures):
     (out / "t01_normal.png").write_bytes(b"keep")
     code, _, err = run("generate", str(textures / "*.png"), "-o", str(out))
     assert code == 2 and "t01_normal.png" in err and "--force" in err
-    assert sorted(p.name for p in out.iterdir()) == ["t01_normal.png"]
+    assert names(out) == ["t01_normal.png"]
 
 
 def test_options_are_checked_where_parsed(tmp_path, textures):
@@ -113,7 +118,7 @@ def test_mips_writes_all_levels_or_none(tmp_path):
     (out / "mip02_4x4.png").write_bytes(b"keep")
     code, _, err = run("mips", str(n), "-o", str(out))
     assert code == 2 and "mip02_4x4.png" in err
-    assert sorted(p.name for p in out.iterdir()) == ["mip02_4x4.png"]
+    assert names(out) == ["mip02_4x4.png"]
 
 
 def test_demo_does_not_replace_a_folder_without_force(tmp_path):

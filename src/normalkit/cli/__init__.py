@@ -1,8 +1,8 @@
 """The ``normalkit`` command line: thin shells over the public API, one module per group of commands.
 
-``maps`` (generate, convert, check, blend, height, mips), ``meshes`` (tangents, info, bake) and ``render``
-(render, demo, studio, compile); ``_common`` holds what they share (checked option types, output checks,
-messages in the CLI's words, JSON).
+``maps`` (generate, convert, check, blend, height, mips), ``meshes`` (tangents, info, bake), ``render``
+(render, demo, studio, compile) and ``batching`` (batch, and the batch options of the others); ``_common`` holds
+what they share (checked option types, output checks, messages in the CLI's words, JSON).
 
 Exit status: 0 success; 1 some files of a batch failed (the others are written, the failures listed);
 2 bad input or usage (one line naming the file or option); 70 an internal error (a bug: one line, the
@@ -12,6 +12,7 @@ Heavy imports happen inside the subcommand that needs them, so ``normalkit --hel
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import os
 import signal
@@ -20,9 +21,9 @@ from collections.abc import Sequence
 from typing import IO
 
 from .. import __version__
-from .._batch import INTERNAL
+from ..batch.driver import INTERNAL
 from ..errors import NormalkitError
-from . import maps, meshes, render
+from . import batching, maps, meshes, render
 from ._common import Parser, cli_message
 
 USAGE_ERROR = 2
@@ -57,7 +58,16 @@ def build_parser() -> Parser:
     maps.add_parsers(sub)
     meshes.add_parsers(sub)
     render.add_parsers(sub)
+    batching.add_parsers(sub)
     return parser
+
+
+def command_parser(name: str) -> argparse.ArgumentParser:
+    """The parser of one subcommand (batches validate manifest rows and rebuild options with it)."""
+    for action in build_parser()._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action.choices[name]
+    raise KeyError(name)
 
 
 def _os_message(exc: OSError) -> str:
@@ -116,7 +126,7 @@ def entry() -> None:  # pragma: no cover - the console script
     os._exit(code)
 
 
-__all__ = ["build_parser", "entry", "install_signal_handlers", "main"]
+__all__ = ["build_parser", "command_parser", "entry", "install_signal_handlers", "main"]
 
 if __name__ == "__main__":  # pragma: no cover
     entry()

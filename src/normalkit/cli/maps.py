@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import functools
 import sys
 from pathlib import Path
 from typing import IO, Any
@@ -11,6 +10,7 @@ from typing import IO, Any
 from ..errors import NormalkitError
 from ..generate.options import DEFAULTS
 from ._common import about, check_output, dump_json, note_compiling, number, whole
+from .batching import add_batch_options
 
 KERNEL_CHOICES = ("central", "sobel", "sobel5", "scharr", "prewitt")
 SOURCE_CHOICES = ("luminance", "average", "max", "min", "r", "g", "b", "alpha")
@@ -78,26 +78,25 @@ def _float_list(text: str, name: str) -> list[float]:
         raise NormalkitError(f"{name}: expected comma-separated numbers, got {text!r}") from None
 
 
-def _run_many(job, args, err: IO[str], *, name: str, kernels) -> int:
-    """One input to one file, or many inputs into the folder ``args.output`` (in parallel processes).
+def _run_many(job, args, err: IO[str], *, command: str, name: str, kernels, suffixes=None) -> int:
+    """One input to one file, or many inputs into the folder ``args.output`` (a batch: see cli/batching.py).
 
     The folder is made when missing; every output is checked before the first job runs."""
-    from .._batch import expand_inputs, is_folder_output, plan_outputs, run_batch
+    from ..batch.plan import expand_inputs, is_folder_output
     from ..io import WRITE_SUFFIXES
+    from .batching import run_folder
 
+    suffixes = suffixes or WRITE_SUFFIXES
     paths = expand_inputs(args.inputs)
-    note_compiling(err, *kernels())
     if not is_folder_output(args.output, paths):
-        dst = check_output(args.output, suffixes=WRITE_SUFFIXES, force=args.force)
+        note_compiling(err, *kernels())
+        dst = check_output(args.output, suffixes=suffixes, force=args.force)
         job(paths[0], dst, args=args, warn=err)
         return 0
     suffix = args.ext if args.ext.startswith(".") else f".{args.ext}"
-    if suffix.lower() not in WRITE_SUFFIXES:
-        raise NormalkitError(f"--ext {suffix}: expected one of {', '.join(WRITE_SUFFIXES)}")
-    folder = Path(args.output)
-    pairs = plan_outputs(paths, folder, name=name, suffix=suffix, force=args.force)
-    folder.mkdir(parents=True, exist_ok=True)
-    return run_batch(functools.partial(job, args=args), pairs, stderr=err)
+    if suffix.lower() not in suffixes:
+        raise NormalkitError(f"--ext {suffix}: expected one of {', '.join(suffixes)}")
+    return run_folder(args, paths, command=command, name=name, suffix=suffix, err=err)
 
 
 def _generate_kernels():
@@ -115,28 +114,41 @@ def _convert_kernels():
 
 # ---------------------------------------------------------------- subcommands
 def cmd_generate(args, out: IO[str], err: IO[str]) -> int:
-    return _run_many(_generate_job, args, err, name="{stem}_normal", kernels=_generate_kernels)
+    return _run_many(_generate_job, args, err, command="generate", name="{stem}_normal", kernels=_generate_kernels)
 
 
 def cmd_convert(args, out: IO[str], err: IO[str]) -> int:
-    return _run_many(_convert_job, args, err, name="{stem}", kernels=_convert_kernels)
+    return _run_many(_convert_job, args, err, command="convert", name="{stem}", kernels=_convert_kernels)
 
 
 def cmd_check(args, out: IO[str], err: IO[str]) -> int:
+    from ..batch.plan import expand_inputs
+    from .batching import run_folder
+
+    if args.output is not None:  # a report per map, <stem>.json in the folder, as a batch
+        args.ext = ".json"
+        return run_folder(args, expand_inputs(args.maps), command="check", name="{stem}", suffix=".json", err=err)
+    paths = expand_inputs(args.maps)
+    if len(paths) > 1:
+        raise NormalkitError("-o: several maps need -o FOLDER for their reports")
+    _check_one(str(paths[0]), args.json, out)
+    return 0
+
+
+def _check_one(path: str, as_json: bool, out: IO[str]) -> None:
     from ..io import read_normal_map
     from ..maps import check_map
 
-    raw, declared = read_normal_map(args.map, y="opengl", normalize=False)  # as stored: no flip
-    with about(args.map):
+    raw, declared = read_normal_map(path, y="opengl", normalize=False)  # as stored: no flip
+    with about(path):
         report = check_map(raw).to_dict()
     report["declared"] = declared.value if declared else None
-    report["file"] = str(args.map)
-    if args.json:
+    report["file"] = path
+    if as_json:
         dump_json(report, out)
     else:
         for key, value in report.items():
             print(f"{key:>24}: {value}", file=out)
-    return 0
 
 
 def cmd_blend(args, out: IO[str], err: IO[str]) -> int:
@@ -259,12 +271,17 @@ def add_parsers(sub) -> None:
     g.add_argument("--dither", action="store_true", help="dither 8-bit output (grain instead of banding)")
     g.add_argument("--ext", default=".png", help="output suffix in batch mode")
     _output_options(g, y_help="green convention written")
+    add_batch_options(g)
     g.set_defaults(func=cmd_generate)
 
     c = sub.add_parser("check", help="measure a normal map and detect its green convention",
-                       epilog="example:\n  normalkit check rocks_n.png --json")
-    c.add_argument("map", metavar="MAP", help="normal map image (.png, .tga, .tif, .exr, .npy ...)")
+                       epilog="examples:\n  normalkit check rocks_n.png --json\n"
+                              "  normalkit check 'maps/*.png' -o reports/     # reports/<stem>.json for each")
+    c.add_argument("maps", nargs="+", metavar="MAP", help="normal map image (.png, .tga, .tif, .exr, .npy ...)")
+    c.add_argument("-o", "--output", help="folder for one JSON report per map (a batch)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.add_argument("--force", action="store_true", help="replace existing reports")
+    add_batch_options(c)
     c.set_defaults(func=cmd_check)
 
     v = sub.add_parser("convert", help="change convention, depth or format of a normal map",
@@ -281,6 +298,7 @@ def add_parsers(sub) -> None:
     v.add_argument("--compression", type=whole(lo=0, hi=9), default=1, metavar="LEVEL", help="PNG deflate level")
     v.add_argument("--ext", default=".png", help="output suffix in batch mode")
     v.add_argument("--force", action="store_true", help="replace existing output files")
+    add_batch_options(v)
     v.set_defaults(func=cmd_convert)
 
     b = sub.add_parser("blend", help="blend a detail normal map onto a base",

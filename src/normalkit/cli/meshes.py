@@ -9,6 +9,7 @@ from typing import IO
 
 from ..errors import NormalkitError
 from ._common import about, check_output, dump_json, note_compiling, number, whole
+from .batching import add_batch_options
 
 
 def _tangent_kernels(method: str):
@@ -22,6 +23,20 @@ def _tangent_kernels(method: str):
 
 
 def cmd_tangents(args, out: IO[str], err: IO[str]) -> int:
+    from ..batch.plan import expand_inputs, is_folder_output
+    from .batching import run_folder
+
+    paths = expand_inputs(args.meshes)
+    if is_folder_output(args.output, paths):  # a batch: <stem><ext> in the folder
+        ext = args.ext if args.ext.startswith(".") else f".{args.ext}"
+        if ext.lower() not in (".glb", ".gltf"):
+            raise NormalkitError(f"--ext {ext}: expected .glb or .gltf")
+        return run_folder(args, paths, command="tangents", name="{stem}", suffix=ext, err=err)
+    args.mesh = str(paths[0])
+    return _tangents_one(args, out, err)
+
+
+def _tangents_one(args, out: IO[str], err: IO[str]) -> int:
     from ..io import load_scene, write_gltf
     from ..tangents import compute_tangents
 
@@ -178,12 +193,15 @@ def add_parsers(sub) -> None:
     t = sub.add_parser("tangents", help="compute tangents and write glTF with TANGENT",
                        epilog="examples:\n  normalkit tangents model.glb -o model_t.glb\n"
                               "  normalkit tangents scan.obj -o scan.gltf --method lengyel --json")
-    t.add_argument("mesh", metavar="MESH", help=".gltf, .glb, .obj or .ply")
-    t.add_argument("-o", "--output", required=True, metavar="OUT", help=".glb or .gltf")
+    t.add_argument("meshes", nargs="+", metavar="MESH", help=".gltf, .glb, .obj or .ply file(s) or glob pattern(s)")
+    t.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help=".glb or .gltf; a folder (made if missing) when it ends with / or for several inputs")
+    t.add_argument("--ext", default=".glb", help="output suffix in batch mode")
     t.add_argument("--method", choices=("mikktspace", "lengyel"), default="mikktspace",
                    help="mikktspace: what Blender and glTF tools use; lengyel: the lecture's per-vertex sums")
     t.add_argument("--json", action="store_true", help="print one JSON object")
     t.add_argument("--force", action="store_true", help="replace an existing output file")
+    add_batch_options(t)
     t.set_defaults(func=cmd_tangents)
 
     i = sub.add_parser("info", help="what a mesh file holds", epilog="example:\n  normalkit info model.glb --json")

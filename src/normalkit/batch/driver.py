@@ -1,0 +1,155 @@
+"""The batch driver: check every output, skip what the ledger says is done, group small jobs, run the groups on
+an executor, record each result in the ledger as it arrives, show progress, and list the failures."""
+
+from __future__ import annotations
+
+import glob
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO
+
+from ..errors import NormalkitError
+from .jobs import Job, Result, is_url, local
+from .ledger import Ledger, _exists
+
+PARTIAL, INTERNAL = 1, 70
+#: A task should carry at least this much work so that the scheduler's cost per task (about 1-3 ms on
+#: 127.0.0.1, benchmarks/batch.py) stays under 5 % of it.
+MIN_TASK_SECONDS = 0.1
+#: Rough cost of a job per input byte, for grouping (generate: ~0.15 s for a 4 MB 2048² PNG here).
+SECONDS_PER_BYTE = 0.04 / 2**20
+
+
+def estimate_seconds(job: Job) -> float:
+    if job.command in ("bake", "tangents"):
+        return float("inf")  # heavy: one to a task, with the worker's threads
+    try:
+        size = sum(os.path.getsize(local(f)) for f in job.files if not is_url(f))
+    except OSError:
+        size = 0
+    return max(size * SECONDS_PER_BYTE, 0.002)
+
+
+def group_jobs(jobs: Sequence[Job], *, workers: int) -> list[list[Job]]:
+    """Consecutive jobs in groups of at least MIN_TASK_SECONDS of estimated work, but never so few groups
+    that a worker would sit idle (at least 4 per worker while there are jobs enough)."""
+    cap = max(1, len(jobs) // (4 * max(1, workers)))
+    groups: list[list[Job]] = []
+    current: list[Job] = []
+    work = 0.0
+    for job in jobs:
+        cost = estimate_seconds(job)
+        if current and (cost == float("inf") or work >= MIN_TASK_SECONDS or len(current) >= cap):
+            groups.append(current)
+            current, work = [], 0.0
+        current.append(job)
+        work += cost
+    if current:
+        groups.append(current)
+    return groups
+
+
+def default_ledger(jobs: Sequence[Job], manifest: str | None = None) -> Path:
+    """Beside the outputs: in their common folder (or beside the manifest when they are URLs)."""
+    folders = [os.path.dirname(os.path.abspath(local(j.output))) for j in jobs if not is_url(j.output)]
+    if folders and len(folders) == len(jobs):
+        return Path(os.path.commonpath(folders)) / ".normalkit-ledger.jsonl"
+    if manifest:
+        return Path(manifest).with_suffix(".ledger.jsonl")
+    raise NormalkitError("--ledger: the outputs are URLs; say where the ledger goes")
+
+
+def _remove_stale_temporaries(jobs: Sequence[Job]) -> None:
+    """Temporary files of the atomic writer (``.<stem>.XXXX<suffix>`` beside an output) that a killed worker
+    left: once the batch is over, none of them belongs to a running job."""
+    for job in jobs:
+        if is_url(job.output):
+            continue
+        out = Path(local(job.output))
+        for stale in glob.glob(str(out.parent / f".{glob.escape(out.stem)}.*{glob.escape(out.suffix)}")):
+            Path(stale).unlink(missing_ok=True)
+
+
+class _Progress:
+    """One bar on a terminal (files, failures, rate, ETA); plain lines every 10 % or 10 s otherwise."""
+
+    def __init__(self, total: int, err: IO[str]):
+        self.total, self.err, self.done, self.failed = total, err, 0, 0
+        self.t0 = self.last = time.perf_counter()
+        self.bar = None
+        if total and hasattr(err, "isatty") and err.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, file=err, unit="job", dynamic_ncols=True)
+
+    def update(self, results: list[Result]) -> None:
+        self.done += len(results)
+        self.failed += sum(r.status != "done" for r in results)
+        if self.bar is not None:
+            self.bar.set_postfix(failed=self.failed, refresh=False)
+            self.bar.update(len(results))
+            return
+        now = time.perf_counter()
+        if self.done == self.total or now - self.last >= 10 or self.done * 10 // self.total > \
+                (self.done - len(results)) * 10 // self.total:
+            self.last = now
+            rate = self.done / max(now - self.t0, 1e-9)
+            eta = (self.total - self.done) / rate if rate else float("inf")
+            print(f"{self.done}/{self.total} jobs, {self.failed} failed, {rate:.1f} jobs/s, ETA {eta:.0f} s",
+                  file=self.err, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, resume: bool = False,
+             force: bool = False, retries: int = 0, stderr: IO[str] | None = None, rows: bool = True) -> int:
+    """Run ``jobs`` on ``executor``; returns the exit status (0, PARTIAL or INTERNAL).
+
+    Every output is checked first: none may exist unless ``force`` (or, with ``resume``, its job is done in
+    the ledger and its inputs are unchanged, and then it is skipped). Failures are listed in job order, by
+    manifest row when ``rows``."""
+    err = stderr or sys.stderr
+    todo = [j for j in jobs if not (resume and ledger is not None and ledger.is_done(j))]
+    skipped = len(jobs) - len(todo)
+    existing = [j.output for j in todo if _exists(j.output)]
+    if existing and not force:
+        more = f" and {len(existing) - 3} more" if len(existing) > 3 else ""
+        raise NormalkitError(f"{', '.join(existing[:3])}{more}: already exist" +
+                             (" and are not done in the ledger" if resume else "") + " (use --force to replace them)")
+    for j in todo:
+        if not is_url(j.output):
+            Path(local(j.output)).parent.mkdir(parents=True, exist_ok=True)
+    groups = group_jobs(todo, workers=getattr(executor, "workers", 0) or 2)
+    print(f"{len(todo)} job(s) on {executor.name}" + (f", {skipped} already done" if skipped else "") +
+          (f"; dashboard {executor.dashboard}" if executor.dashboard else ""), file=err, flush=True)
+    by_key = {j.key: j for j in todo}
+    failures: list[Result] = []
+    progress = _Progress(len(todo), err)
+    interrupted = True
+    try:
+        for results in executor.results(groups, retries=retries):
+            for r in results:
+                if ledger is not None:
+                    ledger.record(by_key[r.key], r)
+                if r.status != "done":
+                    failures.append(r)
+            progress.update(results)
+        interrupted = False
+    finally:
+        progress.close()
+        executor.close(cancel=interrupted)
+        if ledger is not None:
+            ledger.close()
+        _remove_stale_temporaries(todo)
+    if failures:
+        print(f"{len(failures)} of {len(todo)} job(s) failed:", file=err)
+        for r in sorted(failures, key=lambda r: r.row):
+            text = r.error if r.error.startswith(str(by_key[r.key].files[0])) else \
+                f"{by_key[r.key].files[0]}: {r.error}"
+            print(f"  row {r.row}: {text}" if rows else f"  {text}", file=err)
+    return INTERNAL if any(r.status == "crashed" for r in failures) else PARTIAL if failures else 0

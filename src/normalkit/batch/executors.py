@@ -1,0 +1,117 @@
+"""Where jobs run: processes on this machine, or a Dask cluster (an existing one, or a LocalCluster of N
+processes). Both take groups of jobs and yield each group's results as it finishes."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, wait
+
+from .jobs import Job, Result, run_group
+
+
+def _crashed(group: Sequence[Job], exc: BaseException) -> list[Result]:
+    why = f"{type(exc).__name__}: {exc}".strip()
+    return [Result(j.key, j.row, j.output, "crashed", why[:300]) for j in group]
+
+
+def _worker_init() -> None:
+    from ..cli import install_signal_handlers
+
+    install_signal_handlers()
+
+
+class LocalExecutor:
+    """Worker processes on this machine (spawned: numba's threads do not survive a fork)."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers or os.cpu_count() or 1
+        self.name = f"{self.workers} local process(es)"
+        self.dashboard = None
+        self._pool: ProcessPoolExecutor | None = None
+
+    def results(self, groups: Sequence[list[Job]], *, retries: int = 0) -> Iterator[list[Result]]:
+        workers = min(self.workers, len(groups)) or 1
+        threads = max(1, (os.cpu_count() or 1) // workers)  # a worker's share of the cores for its kernels
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_worker_init)
+        futures = {self._pool.submit(run_group, g, threads): (g, 0) for g in groups}
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when="FIRST_COMPLETED")
+            for fut in done:
+                group, tries = futures.pop(fut)
+                exc = fut.exception()
+                if exc is None:
+                    yield fut.result()
+                elif tries < retries and not isinstance(exc, KeyboardInterrupt):
+                    again = self._pool.submit(run_group, group, threads)
+                    futures[again] = (group, tries + 1)
+                    pending.add(again)
+                else:
+                    yield _crashed(group, exc)
+
+    def close(self, *, cancel: bool = False) -> None:
+        if self._pool is not None:  # running jobs finish (their outputs are whole); queued ones are dropped
+            self._pool.shutdown(wait=True, cancel_futures=cancel)
+            self._pool = None
+
+
+class DaskExecutor:
+    """A Dask cluster: ``client.map(..., pure=False, retries=n)`` and ``as_completed``. A worker that dies is
+    survived: the scheduler gives its tasks to another worker."""
+
+    def __init__(self, client, *, cluster=None):
+        self.client, self.cluster = client, cluster
+        n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+        self.name = f"Dask cluster at {client.scheduler.address} ({n} worker(s))"
+        self.dashboard = client.dashboard_link if "dashboard" in client.scheduler_info().get("services", {}) \
+            else None
+        self._futures: list = []
+
+    def results(self, groups: Sequence[list[Job]], *, retries: int = 0) -> Iterator[list[Result]]:
+        from distributed import as_completed
+
+        self._futures = self.client.map(run_group, list(groups), pure=False, retries=retries)
+        index = {f.key: g for f, g in zip(self._futures, groups, strict=True)}
+        for fut in as_completed(self._futures):
+            if fut.status == "finished":
+                yield fut.result()
+            else:
+                yield _crashed(index[fut.key], fut.exception() or RuntimeError(fut.status))
+
+    def close(self, *, cancel: bool = False) -> None:
+        if cancel and self._futures:
+            self.client.cancel(self._futures)
+        self._futures = []
+        if self.cluster is not None:  # a LocalCluster this batch started
+            self.client.close()
+            self.cluster.close()
+
+
+def connect(*, scheduler: str | None = None, workers: int | None = None):
+    """The executor the options ask for: ``scheduler`` (or $DASK_SCHEDULER_ADDRESS) an existing cluster,
+    ``workers`` a LocalCluster of that many processes, neither processes on this machine as before."""
+    from ..errors import NormalkitError
+
+    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    if address is None and workers is None:
+        return LocalExecutor()
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise NormalkitError("--scheduler/--workers need Dask: pip install 'normalkit[cluster]'") from None
+    if address is not None:
+        try:
+            client = Client(address, timeout="10s")
+        except OSError as exc:
+            raise NormalkitError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
+        return DaskExecutor(client)
+    assert workers is not None
+    import importlib.util
+
+    dashboard = ":0" if importlib.util.find_spec("bokeh") else None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=max(1, (os.cpu_count() or 1) // workers),
+                           processes=True, host="127.0.0.1", dashboard_address=dashboard)
+    return DaskExecutor(Client(cluster), cluster=cluster)
