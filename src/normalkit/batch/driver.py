@@ -116,7 +116,9 @@ def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, res
     err = stderr or sys.stderr
     todo = [j for j in jobs if not (resume and ledger is not None and ledger.is_done(j))]
     skipped = len(jobs) - len(todo)
-    existing = [j.output for j in todo if _exists(j.output)]
+    # an output the ledger knows was written by this batch before (with --resume it may be redone)
+    ours = set(ledger.records) if (resume and ledger is not None) else set()
+    existing = [j.output for j in todo if j.key not in ours and _exists(j.output)]
     if existing and not force:
         more = f" and {len(existing) - 3} more" if len(existing) > 3 else ""
         raise NormalkitError(f"{', '.join(existing[:3])}{more}: already exist" +
@@ -131,15 +133,22 @@ def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, res
     failures: list[Result] = []
     progress = _Progress(len(todo), err)
     interrupted = True
+    def take(results: list[Result]) -> None:
+        for r in results:
+            if ledger is not None:
+                ledger.record(by_key[r.key], r)
+            if r.status != "done":
+                failures.append(r)
+        progress.update(results)
+
     try:
         for results in executor.results(groups, retries=retries):
-            for r in results:
-                if ledger is not None:
-                    ledger.record(by_key[r.key], r)
-                if r.status != "done":
-                    failures.append(r)
-            progress.update(results)
+            take(results)
         interrupted = False
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: record what the running jobs finish, then stop
+        for results in executor.drain():
+            take(results)
+        raise
     finally:
         progress.close()
         executor.close(cancel=interrupted)

@@ -30,6 +30,7 @@ class LocalExecutor:
         self.name = f"{self.workers} local process(es)"
         self.dashboard = None
         self._pool: ProcessPoolExecutor | None = None
+        self._pending: set = set()
 
     def results(self, groups: Sequence[list[Job]], *, retries: int = 0) -> Iterator[list[Result]]:
         workers = min(self.workers, len(groups)) or 1
@@ -37,10 +38,11 @@ class LocalExecutor:
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_worker_init)
         futures = {self._pool.submit(run_group, g, threads): (g, 0) for g in groups}
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when="FIRST_COMPLETED")
+        self._pending = set(futures)  # not yet handed out: what drain() waits for after an interrupt
+        while self._pending:
+            done, _ = wait(self._pending, return_when="FIRST_COMPLETED")
             for fut in done:
+                self._pending.discard(fut)
                 group, tries = futures.pop(fut)
                 exc = fut.exception()
                 if exc is None:
@@ -48,9 +50,17 @@ class LocalExecutor:
                 elif tries < retries and not isinstance(exc, KeyboardInterrupt):
                     again = self._pool.submit(run_group, group, threads)
                     futures[again] = (group, tries + 1)
-                    pending.add(again)
+                    self._pending.add(again)
                 else:
                     yield _crashed(group, exc)
+
+    def drain(self) -> Iterator[list[Result]]:
+        """After an interrupt: drop the queued groups, let the running ones finish, and yield their results
+        (so that the ledger lists every output that exists)."""
+        running = [f for f in self._pending if not f.cancel()]
+        for fut in wait(running).done:
+            if fut.exception() is None:
+                yield fut.result()
 
     def close(self, *, cancel: bool = False) -> None:
         if self._pool is not None:  # running jobs finish (their outputs are whole); queued ones are dropped
@@ -62,8 +72,8 @@ class DaskExecutor:
     """A Dask cluster: ``client.map(..., pure=False, retries=n)`` and ``as_completed``. A worker that dies is
     survived: the scheduler gives its tasks to another worker."""
 
-    def __init__(self, client, *, cluster=None):
-        self.client, self.cluster = client, cluster
+    def __init__(self, client, *, cluster=None, owns_client: bool = False):
+        self.client, self.cluster, self.owns_client = client, cluster, owns_client or cluster is not None
         n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
         self.name = f"Dask cluster at {client.scheduler.address} ({n} worker(s))"
         self.dashboard = client.dashboard_link if "dashboard" in client.scheduler_info().get("services", {}) \
@@ -81,12 +91,19 @@ class DaskExecutor:
             else:
                 yield _crashed(index[fut.key], fut.exception() or RuntimeError(fut.status))
 
+    def drain(self) -> Iterator[list[Result]]:
+        """After an interrupt: cancel what has not finished (a running task may still finish on its worker)."""
+        if self._futures:
+            self.client.cancel(self._futures)
+        return iter(())
+
     def close(self, *, cancel: bool = False) -> None:
         if cancel and self._futures:
             self.client.cancel(self._futures)
         self._futures = []
-        if self.cluster is not None:  # a LocalCluster this batch started
+        if self.owns_client:  # a client (and perhaps a LocalCluster) this batch made; a caller's stays open
             self.client.close()
+        if self.cluster is not None:
             self.cluster.close()
 
 
@@ -107,11 +124,9 @@ def connect(*, scheduler: str | None = None, workers: int | None = None):
             client = Client(address, timeout="10s")
         except OSError as exc:
             raise NormalkitError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
-        return DaskExecutor(client)
+        return DaskExecutor(client, owns_client=True)
     assert workers is not None
-    import importlib.util
-
-    dashboard = ":0" if importlib.util.find_spec("bokeh") else None
+    # the dashboard (when bokeh is installed) and the scheduler's HTTP endpoints on a free port, never 8787's
     cluster = LocalCluster(n_workers=workers, threads_per_worker=max(1, (os.cpu_count() or 1) // workers),
-                           processes=True, host="127.0.0.1", dashboard_address=dashboard)
+                           processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0")
     return DaskExecutor(Client(cluster), cluster=cluster)

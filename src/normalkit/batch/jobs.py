@@ -252,6 +252,8 @@ def run_job(job: Job) -> Result:
                     tmp.write_text(out.getvalue())
         else:  # the batch checked before it started that no output existed unless --force: replace our own
             code = main([job.command, *inputs, "-o", output, *job.argv, "--force"], stdout=out, stderr=err)
+    if code >= 128:  # the job was interrupted (Ctrl-C reaches every process): no result, nothing left behind
+        raise KeyboardInterrupt
     lines = [ln for ln in err.getvalue().splitlines() if "error" in ln] or err.getvalue().splitlines()[-1:]
     message = lines[-1].split("error: ", 1)[-1] if lines else ""
     status = "done" if code == 0 else "failed" if code in (1, 2) else "crashed"
