@@ -50,7 +50,7 @@ def bench_generate(size: int, repeat: int) -> None:
     h8 = (np.random.default_rng(0).random((size, size)) * 255).astype(np.uint8)
     ours = median_time(lambda: normals_from_height(h8, strength=1.0, kernel="sobel", edges="wrap"), repeat)
     base = median_time(lambda: numpy_sobel_baseline(h8), max(3, repeat // 2))
-    err = np.abs(normals_from_height(h8) - numpy_sobel_baseline(h8)).max()
+    err = np.abs(normals_from_height(h8, strength=1.0) - numpy_sobel_baseline(h8)).max()
     report(f"normals_from_height {size}² u8 sobel (compute)", ours, "plain NumPy slicing (same run)", base)
     print(f"    max |difference| to the NumPy baseline: {err:.2e}")
 
