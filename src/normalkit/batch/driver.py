@@ -16,9 +16,10 @@ from .jobs import Job, Result, is_url, local
 from .ledger import Ledger, _exists
 
 PARTIAL, INTERNAL = 1, 70
-#: A task should carry at least this much work so that the scheduler's cost per task (about 1-3 ms on
-#: 127.0.0.1, benchmarks/batch.py) stays under 5 % of it.
-MIN_TASK_SECONDS = 0.1
+#: The scheduler's cost of one task, measured on 127.0.0.1 (benchmarks/batch.py: 1.6 ms on 2 busy cores).
+TASK_COST = 0.002
+#: A task should carry at least this much work so that the scheduler's cost per task stays under 5 % of it.
+MIN_TASK_SECONDS = 20 * TASK_COST
 #: Rough cost of a job per input byte, for grouping (generate: ~0.15 s for a 4 MB 2048² PNG here).
 SECONDS_PER_BYTE = 0.04 / 2**20
 
@@ -33,16 +34,23 @@ def estimate_seconds(job: Job) -> float:
     return max(size * SECONDS_PER_BYTE, 0.002)
 
 
+def min_task_seconds(workers: int) -> float:
+    """Work a task should carry: 20x the scheduler's cost of a task for the task itself (5 %), and enough that
+    all workers together keep the one scheduler at most a quarter busy (workers x cost / task <= 25 %)."""
+    return max(MIN_TASK_SECONDS, 4 * max(1, workers) * TASK_COST)
+
+
 def group_jobs(jobs: Sequence[Job], *, workers: int) -> list[list[Job]]:
-    """Consecutive jobs in groups of at least MIN_TASK_SECONDS of estimated work, but never so few groups
-    that a worker would sit idle (at least 4 per worker while there are jobs enough)."""
+    """Consecutive jobs in groups of at least :func:`min_task_seconds` of estimated work, but never so few
+    groups that a worker would sit idle (at least 4 per worker while there are jobs enough)."""
+    target = min_task_seconds(workers)
     cap = max(1, len(jobs) // (4 * max(1, workers)))
     groups: list[list[Job]] = []
     current: list[Job] = []
     work = 0.0
     for job in jobs:
         cost = estimate_seconds(job)
-        if current and (cost == float("inf") or work >= MIN_TASK_SECONDS or len(current) >= cap):
+        if current and (cost == float("inf") or work >= target or len(current) >= cap):
             groups.append(current)
             current, work = [], 0.0
         current.append(job)

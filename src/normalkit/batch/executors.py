@@ -75,6 +75,7 @@ class DaskExecutor:
     def __init__(self, client, *, cluster=None, owns_client: bool = False):
         self.client, self.cluster, self.owns_client = client, cluster, owns_client or cluster is not None
         n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+        self.workers = n
         self.name = f"Dask cluster at {client.scheduler.address} ({n} worker(s))"
         self.dashboard = client.dashboard_link if "dashboard" in client.scheduler_info().get("services", {}) \
             else None

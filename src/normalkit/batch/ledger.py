@@ -1,7 +1,8 @@
 """The ledger: one JSON Lines file that records every finished job (done or failed) as it finishes.
 
-Only the batch's driver writes it, one complete line per job, flushed and synced, so that a stop at any moment
-(Ctrl-C, a killed driver) leaves every line whole but perhaps the last, which reading ignores. A record holds
+Only the batch's driver writes it, one complete line per job, flushed at once (and synced to disk at most a
+second later: a million fsyncs would cost more than the jobs), so that a stop at any moment (Ctrl-C, a killed
+driver) leaves every line whole but perhaps the last, which reading ignores. A record holds
 the job's key (command, options, output), the SHA-256 of each input and of the output, and the input files'
 size and modification time, which let ``--resume`` skip unchanged inputs without hashing them again.
 """
@@ -15,6 +16,8 @@ from pathlib import Path
 from typing import IO
 
 from .jobs import Job, Result, is_url, local, sha256_file
+
+SYNC_SECONDS = 1.0
 
 
 def fingerprint(path: str) -> list:
@@ -45,6 +48,7 @@ class Ledger:
                 if isinstance(rec, dict) and "key" in rec:
                     self.records[rec["key"]] = rec
         self._fh: IO[str] | None = None
+        self._synced = 0.0
 
     def is_done(self, job: Job) -> bool:
         """Finished before with the same command, options and output, and inputs of the same content."""
@@ -72,12 +76,17 @@ class Ledger:
                "output": job.output, "output_sha256": result.output_sha256, "status": result.status,
                "error": result.error, "seconds": result.seconds, "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
         self._fh.write(json.dumps(rec) + "\n")
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        self._fh.flush()  # whole lines reach the OS at once: a killed driver loses nothing
+        now = time.monotonic()
+        if now - self._synced >= SYNC_SECONDS:  # and the disk within a second: a power cut loses at most that
+            os.fsync(self._fh.fileno())
+            self._synced = now
         self.records[job.key] = rec
 
     def close(self) -> None:
         if self._fh is not None:
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
             self._fh.close()
             self._fh = None
 
