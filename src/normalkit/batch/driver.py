@@ -20,8 +20,9 @@ PARTIAL, INTERNAL = 1, 70
 TASK_COST = 0.002
 #: A task should carry at least this much work so that the scheduler's cost per task stays under 5 % of it.
 MIN_TASK_SECONDS = 20 * TASK_COST
-#: Rough cost of a job per input byte, for grouping (generate: ~0.15 s for a 4 MB 2048² PNG here).
-SECONDS_PER_BYTE = 0.04 / 2**20
+#: Rough cost of a job per input byte, for grouping: 0.1 s per MB (generate here: 128 ms for a smooth 2048² height
+#: PNG of 0.73 MB; a photo of the same size is 2-3 times larger and no slower).
+SECONDS_PER_BYTE = 0.1 / 1e6
 
 
 def estimate_seconds(job: Job) -> float:
