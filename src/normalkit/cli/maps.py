@@ -29,25 +29,37 @@ def _generate_job(src: Path, dst: Path, *, args: argparse.Namespace, warn: IO[st
     loader.start()
     image = read_image(src)
     loader.join()
-    from ..generate import height_from_image, normals_from_height
-
-    grey = image.pixels.ndim == 2
     with about(str(src)):
-        if grey and args.source == "alpha":
-            raise NormalkitError("--source alpha: this image has no alpha channel (it is grey)")
-        if grey and not (args.invert or args.blur or args.dequantize):
-            height = image.pixels  # grey: the kernel reads uint8/uint16 directly, no float copy
-        else:
-            height = height_from_image(image.pixels, source=args.source, invert=args.invert, blur=args.blur,
-                                       dequantize=args.dequantize, edges=args.edges)
+        height = height_for(image.pixels, args)
         del image  # a 16384² RGB image is 0.8 GB: free it before the normals are made
-        scales = args.detail or (_float_list(args.scales, "--scales") if args.scales else None)
-        result = normals_from_height(height, strength=args.strength, kernel=args.kernel, edges=args.edges,
-                                     scales=scales, min_z=args.min_z, y=args.y,
-                                     bits=args.bits if integer else None, dither=args.dither)
-    del height
+        result = normals_for(height, args, bits=args.bits if integer else None)
+        del height
     return write_image(dst, result, compression=args.compression, meta=convention_meta(args.y),
                        overwrite=args.force)
+
+
+def height_for(pixels, args: argparse.Namespace):
+    """The height field ``normalkit generate`` makes of ``pixels`` for its options (a parsed namespace).
+    With :func:`normals_for`, what the command computes; the studio calls both, so its maps are the command's."""
+    from ..generate import height_from_image
+
+    grey = pixels.ndim == 2
+    if grey and args.source == "alpha":
+        raise NormalkitError("--source alpha: this image has no alpha channel (it is grey)")
+    if grey and not (args.invert or args.blur or args.dequantize):
+        return pixels  # grey: the kernel reads uint8/uint16 directly, no float copy
+    return height_from_image(pixels, source=args.source, invert=args.invert, blur=args.blur,
+                             dequantize=args.dequantize, edges=args.edges)
+
+
+def normals_for(height, args: argparse.Namespace, *, bits: int | None):
+    """The normal map of ``height`` for the options of ``normalkit generate``: uint8/uint16 texels for ``bits``
+    8/16, float32 vectors for None."""
+    from ..generate import normals_from_height
+
+    scales = args.detail or (_float_list(args.scales, "--scales") if args.scales else None)
+    return normals_from_height(height, strength=args.strength, kernel=args.kernel, edges=args.edges,
+                               scales=scales, min_z=args.min_z, y=args.y, bits=bits, dither=args.dither)
 
 
 def _preload(bits: int | None) -> None:
