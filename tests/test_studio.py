@@ -1,77 +1,387 @@
+"""normalkit studio: the routes through FastAPI's test client (security, options, byte-identical downloads),
+and the page in Debian's Chromium through Playwright (controls, uploads, reload, the WebGL2 render against
+`normalkit render` through moderngl)."""
 
+from __future__ import annotations
+
+import os
+import shutil
 import threading
-import urllib.error
-import urllib.request
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from normalkit.io import decode_image_bytes, write_image
-from normalkit.web.server import Studio, make_server
 
 from .conftest import periodic_height
+from .test_cli import run
+
+fastapi = pytest.importorskip("fastapi")
+from fastapi.testclient import TestClient  # noqa: E402
+
+from normalkit.web.app import create_app, webgl_source  # noqa: E402
+from normalkit.web.session import Session  # noqa: E402
 
 
 @pytest.fixture
-def studio_url():
-    studio = Studio()
-    server = make_server(studio, port=0)  # loopback, a free port
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    host, port = server.server_address[:2]
-    yield f"http://{host}:{port}"
-    server.shutdown()
-    server.server_close()
-    studio.close()
+def images(tmp_path):
+    h = periodic_height(64, seed=4)
+    rgb = np.stack([h, np.roll(h, 9, 0), np.roll(h, 5, 1)], -1)
+    return {
+        "grey8": write_image(tmp_path / "grey8.png", np.round(h * 255).astype(np.uint8)),
+        "grey16": write_image(tmp_path / "grey16.png", np.round(h * 65535).astype(np.uint16)),
+        "rgb": write_image(tmp_path / "rgb.png", np.round(rgb * 255).astype(np.uint8)),
+        "rgba": write_image(tmp_path / "rgba.png", np.round(np.dstack([rgb, h]) * 255).astype(np.uint8)),
+    }
 
 
-def get(url, timeout=60):
-    with urllib.request.urlopen(url, timeout=timeout) as r:
-        return r.status, r.read(), dict(r.headers)
+@pytest.fixture
+def client(images):
+    session = Session([str(images["rgb"])])
+    with TestClient(create_app(session, host="127.0.0.1", port=8765), base_url="http://127.0.0.1:8765") as c:
+        c.session_ = session
+        yield c
+    session.close()
 
 
-def test_page_and_preview_follow_the_options(studio_url):
-    status, page, _ = get(studio_url + "/")
-    assert status == 200 and b"Generate normal map" in page and b"/api/preview" in page
-    _, weak, _ = get(studio_url + "/api/preview?texture=bricks&strength=1")
-    _, strong, headers = get(studio_url + "/api/preview?texture=bricks&strength=40&kernel=scharr&detail=fine")
-    a, b = decode_image_bytes(weak), decode_image_bytes(strong)
-    assert a.shape == b.shape and a.shape[1] > a.shape[0]  # map and lit preview side by side
-    w = a.shape[0]  # the map tile is square: its left part; more strength tilts the normals more
-    assert np.abs(b[:, :w, :2].astype(int) - 128).mean() > 3 * np.abs(a[:, :w, :2].astype(int) - 128).mean()
-    assert "plane" in headers["X-Normalkit-Info"]
+def post(client, path, data, **headers):
+    return client.post(path, content=data, headers={"X-Normalkit-Token": client.session_.token, **headers})
 
 
-def test_directx_download_is_tagged_and_flipped(studio_url):
+def test_state_lists_the_command_line_image_first_with_the_cli_defaults(client):
+    from normalkit.generate import DEFAULTS
 
-    _, gl, _ = get(studio_url + "/api/download?texture=rocks&strength=8")
-    _, dx, _ = get(studio_url + "/api/download?texture=rocks&strength=8&y=directx")
-    a, b = decode_image_bytes(gl).astype(int), decode_image_bytes(dx).astype(int)
-    assert a.shape == (512, 512, 3) and np.abs(a[..., 1] + b[..., 1] - 255).max() <= 1
-    assert b"normalkit:convention" in dx and b"directx" in dx
-
-
-
-def test_upload_and_bad_requests(studio_url, tmp_path):
-    p = write_image(tmp_path / "h.png", np.round(periodic_height(64) * 255).astype(np.uint8))
-    req = urllib.request.Request(studio_url + "/api/image", data=p.read_bytes(), method="POST")
-    with urllib.request.urlopen(req, timeout=60) as r:
-        assert b"loaded 64x64" in r.read()
-    status, png, _ = get(studio_url + "/api/preview?texture=upload&strength=12")
-    assert status == 200 and decode_image_bytes(png).shape[0] == 64
-    for query, word in (("strength=abc", b"strength"), ("kernel=laplace", b"kernel"), ("texture=none", b"texture")):
-        with pytest.raises(urllib.error.HTTPError) as info:
-            get(studio_url + "/api/preview?" + query)
-        assert info.value.code == 400 and word in info.value.read()
-    bad = urllib.request.Request(studio_url + "/api/image", data=b"not an image", method="POST")
-    with pytest.raises(urllib.error.HTTPError) as info:
-        urllib.request.urlopen(bad, timeout=60)
-    assert info.value.code == 400
+    s = client.get("/api/state").json()
+    assert s["images"][0]["name"] == "rgb.png" and [i["name"] for i in s["images"][1:]] == ["rocks.png", "bricks.png"]
+    assert s["options"]["strength"]["default"] == DEFAULTS.strength and s["options"]["kernel"]["default"] == "sobel"
+    assert "scharr" in s["options"]["kernel"]["choices"] and "alpha" in s["options"]["source"]["choices"]
+    assert "/api/map.png" in client.get("/openapi.json").json()["paths"]
 
 
+def test_the_map_follows_the_options_and_bad_ones_are_400(client):
+    weak = decode_image_bytes(client.get("/api/map.png?image=i1&strength=1").content).astype(int)
+    strong = decode_image_bytes(client.get("/api/map.png?image=i1&strength=40&kernel=scharr").content).astype(int)
+    assert weak.shape == (64, 64, 3) and np.abs(strong[..., :2] - 128).mean() > 5 * np.abs(weak[..., :2] - 128).mean()
+    for q, word in (("strength=abc", "--strength"), ("strength=nan", "--strength"), ("kernel=laplace", "--kernel"),
+                    ("image=none", "image"), ("blur=1e9", "--blur"), ("min_z=1", "--min-z"), ("max=7", "max"),
+                    ("invert=maybe", "invert"), ("y=%C3%A9", "y")):
+        r = client.get(f"/api/map.png?image=i1&{q}")
+        assert r.status_code == 400 and word in r.json()["error"], (q, r.text)
 
-def test_sphere_preview_renders_on_the_worker_thread(studio_url):
+
+@pytest.mark.parametrize("kind", ["grey8", "grey16", "rgb", "rgba"])
+@pytest.mark.parametrize("opts", [{}, {"strength": "12", "kernel": "sobel5", "detail": "fine", "y": "directx"},
+                                  {"bits": "16", "blur": "1.5", "invert": "1", "edges": "clamp", "min_z": "0.4"}])
+def test_the_download_is_the_commands_output_byte_for_byte(client, images, tmp_path, kind, opts):
+    up = post(client, f"/api/images?name={kind}.png", images[kind].read_bytes()).json()
+    q = "&".join(f"{k}={v}" for k, v in opts.items())
+    r = client.get(f"/api/download?image={up['id']}&{q}")
+    assert r.status_code == 200 and r.headers["content-disposition"] == f'attachment; filename="{kind}_normal.png"'
+    command = client.get(f"/api/command?image={up['id']}&{q}").json()["command"]
+    out = tmp_path / f"{kind}_normal.png"
+    words = command.split()[1:]
+    words[words.index("-o") + 1] = str(out)
+    words[1] = str(images[kind])
+    assert run(*words)[0] == 0
+    assert r.content == out.read_bytes()
+
+
+def test_other_formats_download_too(client):
+    for fmt, magic in (("tga", b""), ("tif", b"II*\x00"), ("exr", b"\x76\x2f\x31\x01")):
+        r = client.get(f"/api/download?image=i2&format={fmt}")
+        assert r.status_code == 200 and r.content.startswith(magic) and f"rocks_normal.{fmt}" in \
+            r.headers["content-disposition"]
+
+
+def test_hostile_requests_are_refused(client, images):
+    assert client.get("/api/state", headers={"Host": "evil.example"}).status_code == 400  # DNS rebinding
+    assert client.get("/api/state", headers={"Host": "localhost:8765"}).status_code == 200
+    data = images["grey8"].read_bytes()
+    r = client.post("/api/images", content=data, headers={"Content-Type": "text/plain"})  # no token
+    assert r.status_code == 403
+    r = post(client, "/api/images", data, Origin="http://evil.example")
+    assert r.status_code == 403
+    before = len(client.get("/api/state").json()["images"])
+    r = client.get("/api/map.png?image=i1&y=x%0d%0aX-Injected:%20yes")
+    assert r.status_code == 400 and "x-injected" not in {k.lower() for k in r.headers}
+    r = post(client, "/api/images?name=..%2F..%2Fetc%2Fpasswd", b"not an image")
+    assert r.status_code == 400 and "passwd" in r.json()["error"] and "/etc" not in r.json()["error"]
+    import struct
+    import zlib
+
+    def chunk(kind, payload):
+        return struct.pack(">I", len(payload)) + kind + payload + struct.pack(">I", zlib.crc32(kind + payload))
+
+    bomb = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 100000, 100000, 8, 2, 0, 0, 0))
+            + chunk(b"IEND", b""))
+    r = post(client, "/api/images?name=bomb.png", bomb)
+    assert r.status_code == 400 and "over the limit" in r.json()["error"]
+    r = post(client, "/api/images", data, **{"Content-Length": str(1 << 40)})
+    assert r.status_code in (400, 413)
+    assert len(client.get("/api/state").json()["images"]) == before  # a bad upload changes nothing
+
+
+def test_uploads_get_distinct_ids_and_stay_after_a_reload(client, images):
+    a = post(client, "/api/images?name=same.png", images["grey8"].read_bytes()).json()
+    b = post(client, "/api/images?name=same.png", images["rgb"].read_bytes()).json()
+    assert a["id"] != b["id"]
+    listed = {i["id"]: i for i in client.get("/api/state").json()["images"]}  # what a reloaded page asks for
+    assert a["id"] in listed and b["id"] in listed
+    ma = client.get(f"/api/map.png?image={a['id']}").content
+    mb = client.get(f"/api/map.png?image={b['id']}").content
+    assert ma != mb
+
+
+def test_a_superseded_preview_is_dropped(client):
+    assert client.get("/api/map.png?image=i1&view=map&seq=5").status_code == 200
+    assert client.get("/api/map.png?image=i1&view=map&seq=4").status_code == 204
+    assert client.get("/api/map.png?image=i1&view=map&seq=6").status_code == 200
+
+
+def test_the_pages_shaders_are_the_renderers(client):
+    from normalkit.render.programs import shader_source, with_defines
+
+    for name in ("mesh.vert", "mesh.frag"):
+        es = client.get(f"/shaders/{name}?defines=HAS_NORMAL_MAP").text
+        desktop = with_defines(shader_source(name), ("HAS_NORMAL_MAP",))
+        assert es.startswith("#version 300 es\nprecision highp float;\nprecision highp int;\n")
+        assert es.split("\n", 3)[3] == desktop.replace("#version 330 core\n", "", 1)
+    assert webgl_source("mesh.frag").count("Frame tangent_frame(") == 1  # frame.glsl included once
+    assert client.get("/shaders/x.glsl").status_code == 404
+    assert client.get("/shaders/mesh.frag?defines=a;b").status_code == 400
+
+
+def test_check_and_meshes(client, tmp_path):
+    from normalkit.generate import normals_from_height
+    from normalkit.io.png import encode_png
+
+    n = normals_from_height(periodic_height(96, seed=5), strength=30, y="directx", bits=8)
+    r = post(client, "/api/check?name=dx.png", encode_png(n))
+    assert r.status_code == 200 and r.json()["convention"] == "directx" and r.json()["file"] == "dx.png"
+    m = client.get("/api/mesh/torus").json()
+    assert m["triangles"] > 1000 and len(m["tangent"]) > 0
+    assert client.get("/api/mesh/teapot").status_code == 400
+    obj = b"v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n"
+    r = post(client, "/api/mesh?name=tri.obj", obj)
+    assert r.status_code == 200 and r.json()["triangles"] == 1
+    r = post(client, "/api/mesh?name=nouv.obj", b"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n")
+    assert r.status_code == 400 and "texture coordinates" in r.json()["error"]
+
+
+def test_cli_studio_refuses_a_port_in_use_and_bad_images(tmp_path):
+    import socket
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen()
+    try:
+        code, _, err = run("studio", "--port", str(s.getsockname()[1]))
+    finally:
+        s.close()
+    assert code == 2 and "--port" in err
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"nope")
+    code, _, err = run("studio", str(bad))
+    assert code == 2 and "bad.png" in err
+
+
+# ---------------------------------------------------------------- in the browser
+CHROMIUM = shutil.which("chromium")
+ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu",
+        "--disable-background-networking", "--disable-component-update", "--no-first-run"]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    if CHROMIUM is None:
+        pytest.skip("chromium is not installed (make sysdeps installs Debian's chromium)")
+    pytest.importorskip("playwright")
+    import uvicorn
+
+    folder = tmp_path_factory.mktemp("studio")
+    img = write_image(folder / "photo.png", np.round(periodic_height(128, seed=2) * 255).astype(np.uint8))
+    session = Session([str(img)])
+    import socket
+
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    app = create_app(session, host="127.0.0.1", port=port)
+    srv = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
+    t = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
+    t.start()
+    while not srv.started:
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}", session
+    srv.should_exit = True
+    t.join(timeout=10)
+    session.close()
+
+
+@pytest.fixture(scope="module")
+def browser(server):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, server):
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    problems: list[str] = []
+    page.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
+    page.on("console", lambda m: problems.append(f"{m.type}: {m.text}") if m.type == "error" else None)
+    page.goto(server[0] + "/")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=90_000)
+    page.problems = problems
+    yield page
+    page.close()
+
+
+def test_the_page_loads_clean_and_shows_the_command_line_image_first(page, server):
+    assert page.locator("#image option").first.inner_text().startswith("photo.png")
+    assert page.evaluate("document.documentElement.lang") == "en"
+    unlabeled = page.evaluate("""[...document.querySelectorAll('input, select, textarea')].filter(e =>
+        !e.labels?.length && !e.getAttribute('aria-label')).map(e => e.id)""")
+    assert unlabeled == []
+    seq = int(page.evaluate("document.body.dataset.seq"))
+    page.select_option("#image", index=1)  # the built-in rocks, for the picture
+    page.dispatch_event("#image", "change")
+    page.wait_for_function(f"Number(document.body.dataset.seq) > {seq}", timeout=30_000)
+    page.wait_for_timeout(500)
+    shot = server[1].folder / "studio.png"
+    page.screenshot(path=str(shot))
+    if os.environ.get("NORMALKIT_WRITE_DOCS"):  # the README's picture, made by this test
+        shutil.copy(shot, Path(__file__).parents[1] / "docs" / "img" / "studio.png")
+    assert page.problems == []
+
+
+def test_a_control_changes_the_map_and_the_command(page):
+    seq = int(page.evaluate("document.body.dataset.seq"))
+    page.fill("#strength_n", "30")
+    page.dispatch_event("#strength_n", "input")
+    page.wait_for_function(f"Number(document.body.dataset.seq) > {seq}", timeout=30_000)
+    page.wait_for_function("document.getElementById('command').value.includes('--strength 30')", timeout=30_000)
+    assert page.input_value("#strength") == "30"
+    assert page.problems == []
+
+
+def test_upload_reload_and_a_bad_upload(page, tmp_path):
+    p = write_image(tmp_path / "mine.png", np.round(periodic_height(32, seed=8) * 255).astype(np.uint8))
+    page.set_input_files("#file", str(p))
+    page.wait_for_function("[...document.querySelectorAll('#image option')].some(o => o.text.startsWith('mine.png'))",
+                           timeout=30_000)
+    page.reload()
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=90_000)
+    assert any(t.startswith("mine.png") for t in page.locator("#image option").all_inner_texts())
+    n = page.locator("#image option").count()
+    bad = tmp_path / "broken.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\nbroken")
+    page.set_input_files("#file", str(bad))
+    page.wait_for_function("document.getElementById('message').className === 'error'", timeout=30_000)
+    assert "broken.png" in page.inner_text("#message") and page.locator("#image option").count() == n
+
+
+def _canvas(page) -> np.ndarray:
+    import base64
+
+    url = page.evaluate("document.getElementById('gl').toDataURL('image/png')")
+    return decode_image_bytes(base64.b64decode(url.split(",", 1)[1]))
+
+
+def _browser_frame(page, **changes) -> np.ndarray:
+    page.evaluate("""(c) => { const s = window.studio; s.fixedSize = [320, 240];
+        Object.assign(s.camera, {azimuth: 20, elevation: 15, distance: 3.4, target: [0, 0, 0], fov: 40});
+        document.getElementById('azimuth').value = -40; document.getElementById('elevation').value = 40;
+        s.overrides = c; }""", changes)
+    page.wait_for_timeout(300)
+    page.evaluate("window.studio.draw()")
+    page.wait_for_timeout(500)
+    return _canvas(page)
+
+
+def _mesh(payload):
+    import base64
+
+    from normalkit.mesh import Mesh
+
+    def arr(k, dtype, cols):
+        return np.frombuffer(base64.b64decode(payload[k]), dtype).reshape(-1, cols)
+
+    return Mesh(positions=arr("position", "<f4", 3), normals=arr("normal", "<f4", 3), uvs=[arr("uv", "<f4", 2)],
+                tangents=arr("tangent", "<f4", 4), faces=arr("index", "<u4", 3).astype(np.int64), material=0)
+
+
+def _moderngl_frame(session, mesh) -> np.ndarray:
+    """The same scene through `normalkit render`'s renderer: the mesh the page drew, its textures, camera, light."""
     pytest.importorskip("moderngl")
-    status, png, headers = get(studio_url + "/api/preview?texture=rocks&preview=sphere&light=90", timeout=120)
-    img = decode_image_bytes(png)
-    assert status == 200 and "OpenGL" in headers["X-Normalkit-Info"] and img.shape[0] == 384
+    from normalkit.render import Camera, Light, Renderer, RenderSettings
+    from normalkit.scene import ImageData, Instance, Material, Scene, TextureRef
+    from normalkit.web.session import normals
+
+    entry = session.images["i2"]
+    nmap, _ = normals(entry, {})
+    albedo = entry.pixels[..., :3]
+    a, e = np.radians(20), np.radians(15)
+    eye = (3.4 * np.sin(a) * np.cos(e), 3.4 * np.sin(e), 3.4 * np.cos(a) * np.cos(e))
+    la, le = np.radians(-40), np.radians(40)
+    light = (np.sin(la) * np.cos(le), np.sin(le), np.cos(la) * np.cos(le))
+    uv = TextureRef(0, uv_scale=(2.0, 2.0))
+    mat = Material(base_color_texture=uv, normal_texture=TextureRef(1, uv_scale=(2.0, 2.0)))
+    scene = Scene(instances=[Instance(mesh, np.eye(4))], materials=[mat],
+                  images=[ImageData(b"", "", "albedo", albedo), ImageData(b"", "", "normal", nmap)])
+    settings = RenderSettings(size=(320, 240), camera=Camera(eye=eye, target=(0, 0, 0), fov=40.0),
+                              lights=[Light(vector=light)], samples=1)
+    return Renderer().render(scene, settings).pixels
+
+
+def _compare(ref, got):
+    both = (ref[..., 3] > 0) & (got[..., 3] > 0)
+    diff = np.abs(ref[..., :3].astype(int) - got[..., :3].astype(int))[both]
+    return both.mean(), diff.mean(), np.mean(diff.max(axis=1) <= 8)
+
+
+def _use_rocks(page):
+    page.select_option("#image", index=1)  # rocks
+    page.dispatch_event("#image", "change")
+    page.wait_for_timeout(2000)
+
+
+def test_the_webgl2_render_agrees_with_normalkit_render(page, server):
+    _use_rocks(page)
+    sphere = _mesh(page.evaluate("fetch('/api/mesh/sphere').then(r => r.json())"))
+    ref = _moderngl_frame(server[1], sphere)
+    covered, mean, within = _compare(ref, _browser_frame(page))
+    assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
+    covered, mean, within = _compare(ref, _browser_frame(page, yFlip=True))  # green flipped: the check fails
+    assert mean > 2.0 or within < 0.99, (mean, within)
+    assert page.problems == []
+
+
+def test_with_mirrored_uvs_ignoring_w_fails_the_check(page, server, tmp_path):
+    """A sphere whose UVs run the other way round has w = -1: the frame rule must use it."""
+    from normalkit.io import write_gltf
+    from normalkit.mesh import uv_sphere
+    from normalkit.scene import Instance, Scene
+
+    m = uv_sphere(48, 96)
+    m = m.with_(uvs=[np.stack([1.0 - m.uvs[0][:, 0], m.uvs[0][:, 1]], -1)])
+    glb = write_gltf(tmp_path / "mirrored.glb", Scene(instances=[Instance(m, np.eye(4))]))
+    _use_rocks(page)
+    page.set_input_files("#mesh_file", str(glb))
+    page.wait_for_function("document.getElementById('message').textContent.includes('mirrored.glb')", timeout=60_000)
+    payload = page.evaluate("""fetch('/api/mesh?name=m.glb', {method: 'POST', body: %s,
+        headers: {'X-Normalkit-Token': document.querySelector('meta[name=normalkit-token]').content}})
+        .then(r => r.json())""" % ("new Uint8Array(" + str(list(glb.read_bytes())) + ")"))
+    mesh = _mesh(payload)
+    assert (mesh.tangents[:, 3] < 0).mean() > 0.9
+    ref = _moderngl_frame(server[1], mesh)
+    covered, mean, within = _compare(ref, _browser_frame(page))
+    assert covered > 0.2 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
+    covered, mean, within = _compare(ref, _browser_frame(page, ignoreW=True))
+    assert mean > 2.0 or within < 0.99, (mean, within)

@@ -230,33 +230,27 @@ def cmd_demo(args, out: IO[str], err: IO[str]) -> int:
 
 
 def cmd_studio(args, out: IO[str], err: IO[str]) -> int:
-    from ..web.server import Studio, make_server
+    from ..web.app import serve
+    from ..web.session import Session
 
-    image = None
-    if args.image:
-        from ..io import read_image
-
-        image = read_image(args.image).pixels
     if not _is_loopback(args.host):
         print(f"warning: --host {args.host}: anyone who can reach this machine on that network can use the studio",
               file=err)
-    studio = Studio(image, name=Path(args.image).name if args.image else "upload")
+    session = Session(args.images)  # the command line's images are read (and refused) before the server starts
+
+    def ready(port: int) -> None:
+        shown = f"[{args.host}]" if ":" in args.host else args.host
+        url = f"http://{shown}:{port}/"
+        print(f"normalkit studio on {url} (Ctrl-C to stop)", file=out, flush=True)
+        if args.open:
+            import webbrowser
+
+            webbrowser.open(url)
+
     try:
-        server = make_server(studio, host=args.host, port=args.port)
-    except OSError as exc:
-        studio.close()
-        raise NormalkitError(f"--host {args.host} --port {args.port}: cannot listen there ({exc.strerror or exc})") \
-            from None
-    host, port = server.server_address[:2]
-    host = host.decode() if isinstance(host, bytes) else host
-    print(f"normalkit studio on http://{host}:{port}/ (Ctrl-C to stop)", file=out, flush=True)
-    try:
-        server.serve_forever()
-    except KeyboardInterrupt:
-        pass
+        serve(session, host=args.host, port=args.port, ready=ready)
     finally:
-        server.server_close()
-        studio.close()
+        session.close()
     return 0
 
 
@@ -308,11 +302,12 @@ def add_parsers(sub) -> None:
     r.add_argument("--force", action="store_true", help="replace an existing output file")
     r.set_defaults(func=cmd_render)
 
-    st = sub.add_parser("studio", help="live preview of normal-map generation in the browser",
-                        epilog="example:\n  normalkit studio photo.jpg     # then open http://127.0.0.1:8765/")
-    st.add_argument("image", nargs="?", help="an image to start with (rocks and bricks are built in)")
+    st = sub.add_parser("studio", help="a normal-map workbench in the browser, with a live 3D preview",
+                        epilog="example:\n  normalkit studio photo.jpg --open     # http://127.0.0.1:8765/")
+    st.add_argument("images", nargs="*", metavar="IMAGE", help="images to start with (rocks and bricks are built in)")
     st.add_argument("--host", default="127.0.0.1", help="address to listen on (this machine only by default)")
     st.add_argument("--port", type=whole(lo=0, hi=65535), default=8765, help="port (0: any free one)")
+    st.add_argument("--open", action="store_true", help="open the page in the default browser")
     st.set_defaults(func=cmd_studio)
 
     d = sub.add_parser("demo", help="the lecture's figures, on built-in content",

@@ -1,7 +1,8 @@
 // The lecture's pixel stage: sample the map, unpack rgb * 2 - 1, build the TBN frame, light as before.
 // Defines: HAS_NORMAL_MAP, HAS_BASE_COLOR_MAP, FRAME_ORTHONORMAL, DOUBLE_SIDED,
 //          SHADING_FLAT | SHADING_VERTEX | SHADING_WORLD_SPACE (default: normal-mapped),
-//          AOV_NORMAL | AOV_TANGENT | AOV_BITANGENT | AOV_UV | AOV_NORMAL_MAP | AOV_INTERP_NORMAL | AOV_INTERP_TANGENT
+//          AOV_NORMAL | AOV_TANGENT | AOV_BITANGENT | AOV_UV | AOV_NORMAL_MAP | AOV_INTERP_NORMAL | AOV_INTERP_TANGENT,
+//          AOV_AS_COLOR (an AOV shown on screen: v * 0.5 + 0.5, as the studio's debug views do)
 #version 330 core
 
 #include "color.glsl"
@@ -79,5 +80,8 @@ void main() {
     albedo *= texture(u_base_color_map, (u_base_color_uv * vec3(v_uv, 1.0)).xy).rgb;
 #endif
     frag = vec4(linear_to_srgb(shade(n, v_world_position, u_eye, albedo)), 1.0);
+#endif
+#if defined(AOV_AS_COLOR)
+    frag = vec4(frag.rgb * 0.5 + 0.5, 1.0);
 #endif
 }

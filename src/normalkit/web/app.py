@@ -1,0 +1,326 @@
+"""``normalkit studio``: the web application (FastAPI on uvicorn). Routes are documented at /openapi.json.
+
+A local server is still a server: it answers only requests whose Host is the address it is bound to (or
+localhost), refuses state-changing requests from other origins and without the page's token, caps uploads and
+the cost of one request (the CLI's pixel limit and option ranges), drops preview requests that a newer one has
+superseded, and never puts a request's text into a response header.
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import io
+import json
+import threading
+from importlib import resources
+
+import numpy as np
+from fastapi import FastAPI, Request
+from fastapi.responses import HTMLResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
+from starlette.middleware.trustedhost import TrustedHostMiddleware
+
+from ..errors import NormalkitError
+from . import session as S
+
+MAX_UPLOAD_BYTES = 256 << 20
+PREVIEW_SIZES = (256, 512, 1024, 2048, 4096, 8192, 16384)
+MESHES = ("sphere", "cube", "cylinder", "torus", "plane")
+
+
+def webgl_source(name: str, defines: tuple[str, ...] = ()) -> str:
+    """A shader of ``render/shaders`` for WebGL2: the same text, only the version and precision lines differ."""
+    from ..render.programs import shader_source, with_defines
+
+    text = with_defines(shader_source(name), defines).replace("#version 330 core\n", "", 1)
+    return "#version 300 es\nprecision highp float;\nprecision highp int;\n" + text  # ES: the version line first
+
+
+def _mesh_payload(mesh) -> dict:
+    def b64(a, dtype):
+        return base64.b64encode(np.ascontiguousarray(a, dtype).tobytes()).decode()
+
+    return {"name": mesh.name, "vertices": len(mesh.positions), "triangles": len(mesh.faces),
+            "position": b64(mesh.positions, "<f4"), "normal": b64(mesh.normals, "<f4"),
+            "uv": b64(mesh.uvs[0], "<f4"), "tangent": b64(mesh.tangents, "<f4"),
+            "index": b64(mesh.faces.reshape(-1), "<u4")}
+
+
+@functools.lru_cache(maxsize=8)
+def builtin_mesh(name: str):
+    from ..mesh import cube, plane, torus, uv_sphere
+    from ..tangents import compute_tangents
+
+    if name not in MESHES:
+        raise NormalkitError(f"mesh: expected one of {', '.join(MESHES)}, got {name[:20]!r}")
+    make = {"sphere": lambda: uv_sphere(96, 192), "cube": lambda: cube(1.6), "torus": lambda: torus(0.9, 0.38),
+            "plane": lambda: plane(2.0, 2.0), "cylinder": _cylinder}[name]
+    mesh, _ = compute_tangents(make())
+    return mesh.with_(name=name)
+
+
+def _cylinder():
+    from ..mesh import Mesh
+
+    rows, cols = 2, 96
+    a = np.linspace(0, 2 * np.pi, cols + 1)
+    y = np.linspace(-0.9, 0.9, rows)
+    pos = np.array([(np.sin(t) * 0.8, yy, np.cos(t) * 0.8) for yy in y[::-1] for t in a], np.float32)
+    nrm = np.array([(np.sin(t), 0.0, np.cos(t)) for _ in y for t in a], np.float32)
+    uv = np.array([(i / cols, r / (rows - 1)) for r in range(rows) for i in range(cols + 1)], np.float32)
+    faces = []
+    for i in range(cols):
+        a0, b0 = i, i + cols + 1
+        faces += [(a0, b0, a0 + 1), (a0 + 1, b0, b0 + 1)]
+    return Mesh(positions=pos, faces=np.array(faces), normals=nrm, uvs=[uv * (3.0, 1.0)], name="cylinder")
+
+
+def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765) -> FastAPI:
+    app = FastAPI(title="normalkit studio", version="1", docs_url=None, redoc_url=None)
+    allowed = sorted({host, "127.0.0.1", "localhost", "[::1]", "::1"})
+    app.add_middleware(TrustedHostMiddleware, allowed_hosts=allowed)
+    origins = {f"http://{h}:{port}" for h in allowed}
+    latest: dict[str, int] = {}
+    seq_lock = threading.Lock()
+    static = resources.files("normalkit.web").joinpath("static")
+
+    def error(status: int, message: str) -> JSONResponse:
+        return JSONResponse({"error": message}, status_code=status)
+
+    @app.exception_handler(NormalkitError)
+    async def bad_input(request: Request, exc: NormalkitError):  # noqa: ARG001
+        from ..cli._common import cli_message
+
+        return error(400, cli_message(str(exc)))  # the options by the names the command line gives them
+
+    @app.middleware("http")
+    async def guard(request: Request, call_next):
+        """State-changing requests: same origin (or none, from a non-browser client) and the page's token."""
+        if request.method not in ("GET", "HEAD"):
+            origin = request.headers.get("origin")
+            if origin is not None and origin not in origins:
+                return error(403, "requests from other origins are refused")
+            if request.headers.get("x-normalkit-token") != session.token:
+                return error(403, "missing or wrong token (reload the page)")
+        return await call_next(request)
+
+    def query(request: Request) -> dict[str, str]:
+        q = dict(request.query_params)
+        for k, v in q.items():
+            if not v.isascii() or len(v) > 200:
+                raise NormalkitError(f"{k[:20]}: expected a short ASCII value")
+        return q
+
+    def superseded(q: dict[str, str]) -> bool:
+        """A preview request older than one already seen for the same view: drop it, nothing queues."""
+        view, seq = q.get("view"), q.get("seq")
+        if not view or not seq or not seq.isdigit():
+            return False
+        with seq_lock:
+            if int(seq) < latest.get(view, -1):
+                return True
+            latest[view] = int(seq)
+        return False
+
+    def png(a: np.ndarray) -> Response:
+        from ..io.png import encode_png
+
+        return Response(encode_png(np.ascontiguousarray(a), compression=1), media_type="image/png",
+                        headers={"Cache-Control": "no-store"})
+
+    def size_of(q: dict[str, str]) -> int | None:
+        m = q.get("max", "")
+        if not m:
+            return None
+        if not m.isdigit() or int(m) not in PREVIEW_SIZES:
+            raise NormalkitError(f"max: expected one of {', '.join(map(str, PREVIEW_SIZES))}")
+        return int(m)
+
+    @app.get("/", response_class=HTMLResponse)
+    def page():
+        text = static.joinpath("index.html").read_text(encoding="utf-8")
+        return HTMLResponse(text.replace("{{TOKEN}}", session.token), headers={"Cache-Control": "no-store"})
+
+    @app.get("/favicon.ico")
+    def favicon():
+        return Response(static.joinpath("favicon.svg").read_bytes(), media_type="image/svg+xml")
+
+    @app.get("/shaders/{name}")
+    def shader(name: str, defines: str = ""):
+        """A GLSL file of the renderer, includes resolved, for WebGL2 (version and precision lines only differ)."""
+        if name not in ("mesh.vert", "mesh.frag"):
+            return error(404, "no such shader")
+        words = tuple(d for d in defines.split(",") if d)
+        if not all(d.replace("_", "").isalnum() and d.isupper() for d in words):
+            raise NormalkitError("defines: expected upper-case names")
+        return Response(webgl_source(name, words), media_type="text/plain")
+
+    @app.get("/api/state")
+    def state():
+        """Images (id, name, size), the generate options' defaults and choices, the formats."""
+        from ..cli import command_parser
+
+        options = {}
+        for action in command_parser("generate")._actions:
+            name = action.dest
+            if name in S.GENERATE_OPTIONS:
+                options[name] = {"default": action.default, "choices": list(action.choices or []) or None,
+                                 "help": action.help}
+        images = [{"id": e.id, "name": e.name, "width": int(e.pixels.shape[1]), "height": int(e.pixels.shape[0])}
+                  for e in session.images.values()]
+        return {"images": images, "options": options, "formats": list(S.FORMATS), "meshes": list(MESHES)}
+
+    @app.post("/api/images")
+    async def upload(request: Request, name: str = "upload.png"):
+        """Add an image (the request's body is the file). Decoded with the CLI's readers and pixel limit."""
+        data = await _body(request)
+        entry = session.add_upload(name, data)
+        return {"id": entry.id, "name": entry.name, "width": int(entry.pixels.shape[1]),
+                "height": int(entry.pixels.shape[0])}
+
+    @app.get("/api/map.png")
+    def map_png(request: Request):
+        """The normal map for the options (8 bits, in the convention asked), full size unless ``max``."""
+        q = query(request)
+        if superseded(q):
+            return Response(status_code=204)
+        entry = session.get(q.get("image", ""))
+        q8 = {**q, "bits": "8"}
+        n, _ = S.normals(entry, q8, max_size=size_of(q))
+        return png(n)
+
+    @app.get("/api/height.png")
+    def height_png(request: Request):
+        """The height the map is made from, as 8-bit grey."""
+        from ..cli.maps import height_for
+        from ..generate.height import to_unit_float
+
+        q = query(request)
+        if superseded(q):
+            return Response(status_code=204)
+        entry = session.get(q.get("image", ""))
+        args = S.parse(q)
+        h = to_unit_float(np.asarray(height_for(entry.pixels, args)))
+        return png(np.round(np.clip(h, 0, 1) * 255).astype(np.uint8))
+
+    @app.get("/api/albedo.png")
+    def albedo_png(request: Request):
+        """The image as 8-bit sRGB colour (for the lit views)."""
+        q = query(request)
+        a = session.get(q.get("image", "")).pixels
+        if a.dtype != np.uint8:
+            a = np.round(np.clip(a / (65535.0 if a.dtype == np.uint16 else 1.0), 0, 1) * 255).astype(np.uint8)
+        rgb = a[..., :3] if a.ndim == 3 and a.shape[2] >= 3 else np.repeat((a if a.ndim == 2 else a[..., 0])[..., None],
+                                                                           3, axis=2)
+        return png(rgb)
+
+    @app.get("/api/download")
+    def download(request: Request, format: str = "png"):  # noqa: A002 - the query parameter's name
+        """The file ``normalkit generate`` writes for these options (byte for byte), named <stem>_normal.<ext>."""
+        q = query(request)
+        data, name = S.download(session.get(q.get("image", "")), q, format)
+        media = {"png": "image/png", "tga": "image/x-tga", "tif": "image/tiff", "exr": "image/x-exr"}[format]
+        return Response(data, media_type=media, headers={"Content-Disposition": f'attachment; filename="{name}"'})
+
+    @app.get("/api/command")
+    def command(request: Request, format: str = "png"):  # noqa: A002
+        """The equivalent command line."""
+        q = query(request)
+        S.parse(q)
+        return {"command": S.command_line(session.get(q.get("image", "")), q, format)}
+
+    @app.post("/api/check")
+    async def check(request: Request, name: str = "map.png"):
+        """``normalkit check`` of the uploaded normal map."""
+        from ..cli import main
+
+        data = await _body(request)
+        entry = session.add_upload(name, data)
+        out, err = io.StringIO(), io.StringIO()
+        code = main(["check", str(entry.path), "--json"], stdout=out, stderr=err)
+        session.images.pop(entry.id, None)
+        if code != 0:
+            raise NormalkitError(err.getvalue().strip().split("error: ", 1)[-1].replace(str(entry.path), entry.name))
+        report = json.loads(out.getvalue())
+        report["file"] = entry.name
+        return report
+
+    @app.get("/api/mesh/{name}")
+    def mesh(name: str):
+        """A built-in mesh with MikkTSpace tangents, as base64 little-endian arrays."""
+        return _mesh_payload(builtin_mesh(name))
+
+    @app.post("/api/mesh")
+    async def user_mesh(request: Request, name: str = "model.glb"):
+        """The user's glTF/GLB/OBJ, all primitives merged in world space, tangents as ``normalkit tangents``."""
+        import tempfile
+        from pathlib import Path
+
+        from ..cli.meshes import _scene_mesh
+        from ..mesh import vertex_normals
+        from ..tangents import compute_tangents
+
+        data = await _body(request)
+        safe = S.safe_name(name)
+        with tempfile.TemporaryDirectory(prefix="normalkit-mesh-") as tmp:
+            path = Path(tmp) / safe
+            path.write_bytes(data)
+            try:
+                m = _scene_mesh(str(path), "model")
+            except NormalkitError as exc:
+                raise NormalkitError(str(exc).replace(str(path), safe)) from None
+        if not m.uvs:
+            raise NormalkitError(f"{safe}: has no texture coordinates, so a normal map cannot be placed on it")
+        if m.normals is None:
+            m = m.with_(normals=vertex_normals(m.positions, m.faces))
+        if m.tangents is None:
+            m, _ = compute_tangents(m)
+        lo, hi = m.positions.min(axis=0), m.positions.max(axis=0)  # fit the view: centred, within radius 1
+        centred = m.positions - (lo + hi) / 2
+        scale = 1.0 / max(float(np.sqrt((centred * centred).sum(axis=1).max())), 1e-12)
+        return _mesh_payload(m.with_(positions=centred * scale, name=safe))
+
+    app.mount("/static", StaticFiles(directory=str(static)), name="static")
+    return app
+
+
+async def _body(request: Request) -> bytes:
+    """The request's body, streamed, at most MAX_UPLOAD_BYTES."""
+    length = request.headers.get("content-length")
+    if length is not None and (not length.isdigit() or int(length) > MAX_UPLOAD_BYTES):
+        raise NormalkitError(f"upload: at most {MAX_UPLOAD_BYTES >> 20} MB")
+    chunks, total = [], 0
+    async for chunk in request.stream():
+        total += len(chunk)
+        if total > MAX_UPLOAD_BYTES:
+            raise NormalkitError(f"upload: at most {MAX_UPLOAD_BYTES >> 20} MB")
+        chunks.append(chunk)
+    if not total:
+        raise NormalkitError("upload: the request has no file in its body")
+    return b"".join(chunks)
+
+
+def serve(session: S.Session, *, host: str, port: int, ready=None) -> None:
+    """Bind first (a port in use is a NormalkitError), then run uvicorn on that socket until Ctrl-C."""
+    import socket
+
+    import uvicorn
+
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise NormalkitError(f"--host {host} --port {port}: cannot listen there ({exc.strerror or exc})") from None
+    sock.listen(128)
+    bound = sock.getsockname()[1]
+    app = create_app(session, host=host, port=bound)
+    config = uvicorn.Config(app, log_level="warning", timeout_keep_alive=5, h11_max_incomplete_event_size=64 << 10,
+                            limit_concurrency=64, server_header=False)
+    server = uvicorn.Server(config)
+    if ready is not None:
+        ready(bound)
+    server.run(sockets=[sock])

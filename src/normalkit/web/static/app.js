@@ -1,0 +1,408 @@
+// normalkit studio: the page. Options are those of `normalkit generate` (names, defaults and choices come from
+// the command's own parser through /api/state); every change asks the server for the map at full resolution,
+// dropping the request before it (AbortController here, a sequence number there), and the views draw it.
+import { Viewer } from "./gl.js";
+
+const $ = (id) => document.getElementById(id);
+const TOKEN = document.querySelector('meta[name="normalkit-token"]').content;
+const OPTIONS = ["strength", "blur", "min_z", "kernel", "source", "detail", "scales", "edges", "y", "invert",
+                 "dequantize", "dither"];
+const SLIDERS = ["strength", "blur", "min_z"];
+const SWITCHES = ["invert", "dequantize", "dither"];
+let state = null;       // /api/state
+let seq = 0;
+let inflight = null;    // AbortController of the newest map request
+let mapImage = null;    // ImageBitmap of the current map (full resolution)
+let heightImage = null;
+let albedoImage = null;
+let view = "3d";
+let viewer = null;
+let zoom = { scale: 0, x: 0, y: 0 };  // scale 0: fit
+const camera = { azimuth: 20, elevation: 15, distance: 3.4, target: [0, 0, 0], fov: 40 };
+let moving = false, idleTimer = null;
+
+function say(text, isError = false) {
+  const m = $("message");
+  m.textContent = text;
+  m.className = isError ? "error" : "";
+}
+
+async function api(path, init = {}) {
+  const r = await fetch(path, init);
+  if (!r.ok && r.status !== 204) {
+    let text = `${r.status}`;
+    try { text = (await r.json()).error || text; } catch { /* not JSON */ }
+    throw new Error(text);
+  }
+  return r;
+}
+
+function options() {
+  const q = new URLSearchParams();
+  for (const k of OPTIONS) {
+    const el = $(k);
+    if (SWITCHES.includes(k)) { if (el.checked) q.set(k, "1"); continue; }
+    if (el.value !== "" && el.value !== String(state.options[k].default ?? "")) q.set(k, el.value);
+  }
+  if ($("detail").value && $("scales").value) q.delete("scales");
+  return q;
+}
+
+function query(extra = {}) {
+  const q = options();
+  q.set("image", $("image").value);
+  for (const [k, v] of Object.entries(extra)) q.set(k, v);
+  return q;
+}
+
+// ------------------------------------------------------------------ set-up
+async function loadState(select) {
+  state = await (await api("/api/state")).json();
+  const img = $("image");
+  const keep = select || img.value;
+  img.innerHTML = "";
+  for (const im of state.images) {
+    const o = document.createElement("option");
+    o.value = im.id;
+    o.textContent = `${im.name} (${im.width}×${im.height})`;
+    img.append(o);
+  }
+  if (keep && state.images.some((i) => i.id === keep)) img.value = keep;
+}
+
+function fillSelect(id, values, value) {
+  const el = $(id);
+  for (const v of values) {
+    if ([...el.options].some((o) => o.value === String(v))) continue;
+    const o = document.createElement("option");
+    o.value = String(v);
+    o.textContent = String(v);
+    el.append(o);
+  }
+  if (value !== undefined && value !== null) el.value = String(value);
+}
+
+function resetOptions() {
+  for (const k of OPTIONS) {
+    const o = state.options[k];
+    const el = $(k);
+    if (SWITCHES.includes(k)) el.checked = false;
+    else el.value = o.default ?? "";
+    if (SLIDERS.includes(k)) $(k + "_n").value = el.value;
+  }
+}
+
+function setUp() {
+  for (const k of ["kernel", "source", "edges", "y"]) fillSelect(k, state.options[k].choices, state.options[k].default);
+  fillSelect("detail", state.options.detail.choices.filter((c) => c !== "none"));
+  fillSelect("bits", state.options.bits.choices, state.options.bits.default);
+  fillSelect("format", state.formats, "png");
+  fillSelect("mesh", state.meshes, "sphere");
+  for (const k of OPTIONS) {
+    const title = state.options[k] && state.options[k].help;
+    if (title) $(k).title = title;
+  }
+  resetOptions();
+}
+
+// ------------------------------------------------------------------ the map, from the server
+async function bitmap(r) { return createImageBitmap(await r.blob(), { colorSpaceConversion: "none", premultiplyAlpha: "none" }); }
+
+async function refresh() {
+  if (inflight) inflight.abort();  // the newest value wins: the old request is dropped here and on the server
+  const ctl = inflight = new AbortController();
+  const n = ++seq;
+  const t0 = performance.now();
+  try {
+    const r = await api("/api/map.png?" + query({ view: "map", seq: String(n) }), { signal: ctl.signal });
+    if (r.status === 204 || ctl.signal.aborted) return;
+    mapImage = await bitmap(r);
+    if (view === "height") {
+      const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
+      heightImage = await bitmap(h);
+    }
+    if (viewer) viewer.setTexture("normal", mapImage);
+    say(`${mapImage.width}×${mapImage.height} map in ${Math.round(performance.now() - t0)} ms`);
+    document.body.dataset.seq = String(n);
+    await draw();
+    updateCommand();
+  } catch (e) {
+    if (e.name !== "AbortError") say(e.message, true);
+  }
+}
+
+async function loadAlbedo() {
+  const r = await api("/api/albedo.png?" + new URLSearchParams({ image: $("image").value }));
+  albedoImage = await bitmap(r);
+  if (viewer) viewer.setTexture("base", albedoImage);
+}
+
+async function updateCommand() {
+  try {
+    const r = await api("/api/command?" + query({ format: $("format").value, bits: $("bits").value }));
+    $("command").value = (await r.json()).command;
+  } catch (e) { $("command").value = e.message; }
+}
+
+// ------------------------------------------------------------------ 2D views: map, height, tiling (zoom, pan)
+function draw2d() {
+  const c = $("flat");
+  const img = view === "height" ? heightImage : mapImage;
+  if (!img) return;
+  const box = $("pan").getBoundingClientRect();
+  c.width = Math.max(1, Math.floor(box.width));
+  c.height = Math.max(1, Math.floor(box.height));
+  const ctx = c.getContext("2d");
+  ctx.imageSmoothingEnabled = false;
+  ctx.fillStyle = "#1b1b1f";
+  ctx.fillRect(0, 0, c.width, c.height);
+  const tiles = view === "tile" ? 3 : 1;
+  const fit = Math.min(c.width / (img.width * tiles), c.height / (img.height * tiles));
+  const s = zoom.scale || fit;
+  const w = img.width * s, h = img.height * s;
+  const x0 = (c.width - w * tiles) / 2 + zoom.x, y0 = (c.height - h * tiles) / 2 + zoom.y;
+  for (let i = 0; i < tiles; i++) for (let j = 0; j < tiles; j++) ctx.drawImage(img, x0 + i * w, y0 + j * h, w, h);
+  $("zoom_v").textContent = `${(s * 100).toFixed(s < 1 ? 1 : 0)} %`;
+  const what = { map: "The normal map as stored (RGB = XYZ · 0.5 + 0.5)", height: "The height the map is made from",
+                 tile: "The map tiled 3×3: seams show where the edges do not match" }[view];
+  $("flat_caption").textContent = `${what}; ${img.width}×${img.height} texels.`;
+}
+
+// ------------------------------------------------------------------ 3D and the lit plane (WebGL2)
+function lightVector() {
+  const a = ($("azimuth").value * Math.PI) / 180, e = ($("elevation").value * Math.PI) / 180;
+  return [Math.sin(a) * Math.cos(e), Math.sin(e), Math.cos(a) * Math.cos(e)];
+}
+
+function settings() {
+  const a = (camera.azimuth * Math.PI) / 180, e = (camera.elevation * Math.PI) / 180;
+  const t = camera.target;
+  const eye = [t[0] + camera.distance * Math.sin(a) * Math.cos(e), t[1] + camera.distance * Math.sin(e),
+               t[2] + camera.distance * Math.cos(a) * Math.cos(e)];
+  const k = Number($("intensity").value);
+  const uv = Number($("uv_scale").value) || 1;
+  return { eye, target: t, fov: camera.fov, lights: [{ position: [...lightVector(), 0], color: [k, k, k] }],
+           ambient: 0.05, specular: Number($("specular").value), shininess: 48, shading: $("shading").value,
+           frame: $("frame").value, debug: $("debug").value, uvScale: [uv, uv], yFlip: $("y").value === "directx",
+           ignoreW: $("ignore_w").checked, ...window.studio.overrides };
+}
+
+async function draw() {
+  if (view === "3d" || view === "lit") return draw3d();
+  draw2d();
+}
+
+async function draw3d() {
+  if (!viewer || !viewer.mesh) return;
+  const c = $("gl");
+  const box = c.parentElement.getBoundingClientRect();
+  const scale = moving ? 0.5 : 1;  // half resolution while the view moves, full when it stops
+  let w = Math.max(64, Math.floor(box.width * scale)), h = Math.max(64, Math.floor(box.width * 0.62 * scale));
+  if (window.studio.fixedSize) [w, h] = window.studio.fixedSize;
+  if (c.width !== w || c.height !== h) { c.width = w; c.height = h; }
+  const s = settings();
+  if (view === "lit") {  // the wipe: vertex normals left of it, the map right of it
+    const x = Number($("wipe").value);
+    await viewer.draw({ ...s, shading: "vertex", scissor: [0, x] });
+    await viewer.draw({ ...s, scissor: [x, 1] }, { clear: false });
+    $("gl_caption").textContent = "Left of the wipe: the plane lit with its surface normal only. Right: with the map. Drag the light with alt-drag or the sliders.";
+  } else {
+    await viewer.draw(s);
+    $("gl_caption").textContent = `${viewer.mesh.name}: ${viewer.mesh.triangles} triangles, ${s.shading}, frame ${s.frame}` +
+      (s.debug ? `, showing ${$("debug").selectedOptions[0].textContent}` : "") + (s.ignoreW ? ", w ignored" : "");
+  }
+  document.body.dataset.drawn = String(Number(document.body.dataset.drawn || 0) + 1);
+}
+
+async function loadMesh(name) {
+  const r = await api(`/api/mesh/${name}`);
+  viewer.setMesh(await r.json());
+  await draw();
+}
+
+function setView(v) {
+  view = v;
+  for (const b of document.querySelectorAll('[role="tab"]')) b.setAttribute("aria-selected", String(b.dataset.view === v));
+  const gl = v === "3d" || v === "lit";
+  $("gl_view").hidden = !gl;
+  $("flat_view").hidden = gl;
+  $("wipe").hidden = v !== "lit";
+  $("gl_controls").hidden = !gl;
+  if (v === "lit") { camera.azimuth = 0; camera.elevation = 0; camera.distance = 3.2; return loadMesh("plane"); }
+  if (v === "3d") return loadMesh($("mesh").value);
+  return v === "height" && !heightImage ? refresh() : draw();
+}
+
+// ------------------------------------------------------------------ uploads (file, drop, paste)
+async function upload(file) {
+  try {
+    const r = await api("/api/images?" + new URLSearchParams({ name: file.name || "pasted.png" }),
+                        { method: "POST", body: file, headers: { "X-Normalkit-Token": TOKEN } });
+    const im = await r.json();
+    await loadState(im.id);
+    say(`loaded ${im.name}, ${im.width}×${im.height}`);
+    await loadAlbedo();
+    heightImage = null;
+    await refresh();
+  } catch (e) { say(e.message, true); }
+}
+
+async function check(file) {
+  try {
+    const r = await api("/api/check?" + new URLSearchParams({ name: file.name }),
+                        { method: "POST", body: file, headers: { "X-Normalkit-Token": TOKEN } });
+    const rep = await r.json();
+    $("check_report").textContent = Object.entries(rep).map(([k, v]) => `${k}: ${JSON.stringify(v)}`).join("\n");
+  } catch (e) { $("check_report").textContent = e.message; }
+}
+
+// ------------------------------------------------------------------ events
+function wire() {
+  for (const k of OPTIONS) {
+    $(k).addEventListener("input", () => {
+      if (SLIDERS.includes(k)) $(k + "_n").value = $(k).value;
+      if (k === "y") draw();
+      refresh();
+    });
+  }
+  for (const k of SLIDERS) $(k + "_n").addEventListener("input", () => { $(k).value = $(k + "_n").value; refresh(); });
+  $("reset").addEventListener("click", () => { resetOptions(); refresh(); });
+  $("image").addEventListener("change", async () => { heightImage = null; await loadAlbedo(); refresh(); });
+  $("file").addEventListener("change", () => $("file").files[0] && upload($("file").files[0]));
+  $("check_file").addEventListener("change", () => $("check_file").files[0] && check($("check_file").files[0]));
+  document.addEventListener("dragover", (e) => e.preventDefault());
+  document.addEventListener("drop", (e) => { e.preventDefault(); const f = e.dataTransfer.files[0]; if (f) upload(f); });
+  document.addEventListener("paste", (e) => {
+    const f = [...(e.clipboardData?.files || [])][0];
+    if (f) upload(f);
+  });
+  for (const b of document.querySelectorAll('[role="tab"]')) b.addEventListener("click", () => setView(b.dataset.view));
+  for (const id of ["shading", "frame", "debug", "uv_scale", "elevation", "azimuth", "intensity", "specular",
+                    "ignore_w", "wipe"]) $(id).addEventListener("input", () => draw());
+  $("mesh").addEventListener("change", () => loadMesh($("mesh").value));
+  $("mesh_file").addEventListener("change", async () => {
+    const f = $("mesh_file").files[0];
+    if (!f) return;
+    try {
+      const r = await api("/api/mesh?" + new URLSearchParams({ name: f.name }),
+                          { method: "POST", body: f, headers: { "X-Normalkit-Token": TOKEN } });
+      viewer.setMesh(await r.json());
+      await draw();
+      say(`${f.name}: tangents by MikkTSpace, as normalkit tangents computes them`);
+    } catch (e) { say(e.message, true); }
+  });
+  $("format").addEventListener("input", updateCommand);
+  $("bits").addEventListener("input", updateCommand);
+  $("copy").addEventListener("click", () => navigator.clipboard?.writeText($("command").value));
+  $("download").addEventListener("click", download);
+  $("save_preset").addEventListener("click", () => {
+    const o = Object.fromEntries(OPTIONS.map((k) => [k, SWITCHES.includes(k) ? $(k).checked : $(k).value]));
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(new Blob([JSON.stringify(o, null, 1)], { type: "application/json" }));
+    a.download = "normalkit-preset.json";
+    a.click();
+  });
+  $("load_preset").addEventListener("change", async () => {
+    try {
+      const o = JSON.parse(await $("load_preset").files[0].text());
+      for (const k of OPTIONS) if (k in o) { if (SWITCHES.includes(k)) $(k).checked = !!o[k]; else $(k).value = o[k]; }
+      for (const k of SLIDERS) $(k + "_n").value = $(k).value;
+      refresh();
+    } catch (e) { say(`preset: ${e.message}`, true); }
+  });
+  // 2D zoom and pan
+  const pan = $("pan");
+  pan.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    const img = mapImage; if (!img) return;
+    const c = $("flat");
+    const fit = Math.min(c.width / img.width, c.height / img.height);
+    zoom.scale = Math.min(32, Math.max(0.05, (zoom.scale || fit) * (e.deltaY < 0 ? 1.25 : 0.8)));
+    draw2d();
+  }, { passive: false });
+  let drag = null;
+  pan.addEventListener("pointerdown", (e) => { drag = [e.clientX - zoom.x, e.clientY - zoom.y]; pan.setPointerCapture(e.pointerId); });
+  pan.addEventListener("pointermove", (e) => { if (drag) { zoom.x = e.clientX - drag[0]; zoom.y = e.clientY - drag[1]; draw2d(); } });
+  pan.addEventListener("pointerup", () => { drag = null; });
+  pan.addEventListener("keydown", (e) => {
+    const step = 40, keys = { ArrowLeft: [step, 0], ArrowRight: [-step, 0], ArrowUp: [0, step], ArrowDown: [0, -step] };
+    if (keys[e.key]) { zoom.x += keys[e.key][0]; zoom.y += keys[e.key][1]; draw2d(); e.preventDefault(); }
+    if (e.key === "+" || e.key === "-") { zoom.scale = (zoom.scale || 1) * (e.key === "+" ? 1.25 : 0.8); draw2d(); }
+  });
+  $("zoom_fit").addEventListener("click", () => { zoom = { scale: 0, x: 0, y: 0 }; draw2d(); });
+  $("zoom_1").addEventListener("click", () => { zoom.scale = 1 / (window.devicePixelRatio || 1); draw2d(); });
+  window.addEventListener("resize", () => draw());
+  // 3D: orbit, pan, zoom, move the light (mouse, touch and pen through pointer events)
+  const c = $("gl");
+  let last = null;
+  const settle = () => { clearTimeout(idleTimer); idleTimer = setTimeout(() => { moving = false; draw(); }, 150); };
+  c.addEventListener("contextmenu", (e) => e.preventDefault());
+  c.addEventListener("pointerdown", (e) => { last = [e.clientX, e.clientY, e.button, e.shiftKey, e.altKey]; c.setPointerCapture(e.pointerId); });
+  c.addEventListener("pointermove", (e) => {
+    if (!last) return;
+    const dx = e.clientX - last[0], dy = e.clientY - last[1];
+    last[0] = e.clientX; last[1] = e.clientY;
+    moving = true;
+    if (last[4]) {  // alt-drag: the light follows
+      $("azimuth").value = String(((Number($("azimuth").value) + dx * 0.5 + 540) % 360) - 180);
+      $("elevation").value = String(Math.min(90, Math.max(0, Number($("elevation").value) - dy * 0.5)));
+    } else if (last[2] === 2 || last[3]) {  // pan
+      const k = camera.distance * 0.0015;
+      const a = (camera.azimuth * Math.PI) / 180;
+      camera.target = [camera.target[0] - dx * k * Math.cos(a), camera.target[1] + dy * k, camera.target[2] + dx * k * Math.sin(a)];
+    } else {
+      camera.azimuth -= dx * 0.4;
+      camera.elevation = Math.min(89, Math.max(-89, camera.elevation + dy * 0.4));
+    }
+    draw(); settle();
+  });
+  c.addEventListener("pointerup", () => { last = null; });
+  c.addEventListener("wheel", (e) => { e.preventDefault(); camera.distance = Math.min(20, Math.max(1.2, camera.distance * (e.deltaY < 0 ? 0.9 : 1.1))); moving = true; draw(); settle(); }, { passive: false });
+  c.addEventListener("keydown", (e) => {
+    const keys = { ArrowLeft: [-5, 0], ArrowRight: [5, 0], ArrowUp: [0, 5], ArrowDown: [0, -5] };
+    if (keys[e.key]) { camera.azimuth += keys[e.key][0]; camera.elevation = Math.min(89, Math.max(-89, camera.elevation + keys[e.key][1])); draw(); e.preventDefault(); }
+  });
+}
+
+async function download() {
+  const q = query({ format: $("format").value, bits: $("bits").value });
+  const bar = $("progress");
+  bar.hidden = false;
+  bar.removeAttribute("value");
+  try {
+    const r = await api("/api/download?" + q);
+    const total = Number(r.headers.get("content-length")) || 0;
+    const reader = r.body.getReader();
+    const parts = [];
+    let got = 0;
+    for (;;) {
+      const { done, value } = await reader.read();
+      if (done) break;
+      parts.push(value); got += value.length;
+      if (total) { bar.max = total; bar.value = got; }
+    }
+    const name = (r.headers.get("content-disposition") || "").match(/filename="([^"]+)"/)?.[1] || "normal.png";
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(new Blob(parts));
+    a.download = name;
+    a.click();
+    say(`saved ${name}`);
+  } catch (e) { say(e.message, true); }
+  bar.hidden = true;
+}
+
+// For tests and for the curious: the camera, the settings of a frame, and a way to draw one.
+window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh };
+
+async function main() {
+  await loadState();
+  setUp();
+  wire();
+  try { viewer = new Viewer($("gl")); } catch (e) { say(e.message, true); }
+  await loadAlbedo();
+  await setView("3d");
+  await refresh();
+  document.body.dataset.ready = "1";
+}
+
+main().catch((e) => say(e.message, true));

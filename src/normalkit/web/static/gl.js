@@ -1,0 +1,217 @@
+// The studio's WebGL2 renderer: the OpenGL renderer's shaders (render/shaders/, served by /shaders/ with only
+// the version and precision lines changed) and the same uniforms, camera and texture rules as
+// normalkit.render.Renderer, so the browser shows what `normalkit render` draws.
+
+// ------------------------------------------------------------------ matrices (column-major Float32Array)
+function sub(a, b) { return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]; }
+function cross(a, b) { return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]; }
+function norm(a) { const l = Math.hypot(a[0], a[1], a[2]); return [a[0] / l, a[1] / l, a[2] / l]; }
+function dot(a, b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+// camera.look_at: rows s, u, -f; translation -R eye
+export function lookAt(eye, target, up = [0, 1, 0]) {
+  const f = norm(sub(target, eye));
+  let s = cross(f, up);
+  if (Math.hypot(...s) < 1e-9) s = cross(f, Math.abs(f[1]) > 0.9 ? [0, 0, 1] : [0, 1, 0]);
+  s = norm(s);
+  const u = cross(s, f);
+  const m = new Float32Array(16);
+  const rows = [s, u, [-f[0], -f[1], -f[2]]];
+  for (let r = 0; r < 3; r++) {
+    for (let c = 0; c < 3; c++) m[c * 4 + r] = rows[r][c];
+    m[12 + r] = -dot(rows[r], eye);
+  }
+  m[15] = 1;
+  return m;
+}
+
+// camera.perspective
+export function perspective(fovDeg, aspect, near, far) {
+  const f = 1 / Math.tan((fovDeg * Math.PI) / 360);
+  const m = new Float32Array(16);
+  m[0] = f / aspect; m[5] = f;
+  m[10] = (far + near) / (near - far); m[14] = (2 * far * near) / (near - far);
+  m[11] = -1;
+  return m;
+}
+
+export function multiply(a, b) {
+  const m = new Float32Array(16);
+  for (let c = 0; c < 4; c++) for (let r = 0; r < 4; r++) {
+    let v = 0;
+    for (let k = 0; k < 4; k++) v += a[k * 4 + r] * b[c * 4 + k];
+    m[c * 4 + r] = v;
+  }
+  return m;
+}
+
+const IDENTITY4 = new Float32Array([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+const IDENTITY3 = new Float32Array([1, 0, 0, 0, 1, 0, 0, 0, 1]);
+
+function uvMatrix(scale) {  // TextureRef.uv_matrix for a plain scale: column-major mat3
+  return new Float32Array([scale[0], 0, 0, 0, scale[1], 0, 0, 0, 1]);
+}
+
+function decode(b64, Type) {
+  const bin = atob(b64);
+  const bytes = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+  return new Type(bytes.buffer);
+}
+
+// ------------------------------------------------------------------ the renderer
+export class Viewer {
+  constructor(canvas) {
+    this.canvas = canvas;
+    const gl = canvas.getContext("webgl2", { antialias: false, premultipliedAlpha: false, preserveDrawingBuffer: true });
+    if (!gl) throw new Error("this browser has no WebGL2");
+    this.gl = gl;
+    this.sources = {};
+    this.programs = new Map();
+    this.mesh = null;
+    this.textures = {};
+  }
+
+  async source(name, defines) {
+    const key = `${name}|${defines.join(",")}`;
+    if (!this.sources[key]) {
+      const r = await fetch(`/shaders/${name}?defines=${defines.join(",")}`);
+      if (!r.ok) throw new Error(`shader ${name}: ${r.status}`);
+      this.sources[key] = await r.text();
+    }
+    return this.sources[key];
+  }
+
+  async program(defines) {
+    const key = [...defines].sort().join(",");
+    if (this.programs.has(key)) return this.programs.get(key);
+    const gl = this.gl;
+    const sorted = [...defines].sort();
+    const compile = (type, text) => {
+      const s = gl.createShader(type);
+      gl.shaderSource(s, text);
+      gl.compileShader(s);
+      if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(s));
+      return s;
+    };
+    const p = gl.createProgram();
+    gl.attachShader(p, compile(gl.VERTEX_SHADER, await this.source("mesh.vert", sorted)));
+    gl.attachShader(p, compile(gl.FRAGMENT_SHADER, await this.source("mesh.frag", sorted)));
+    gl.linkProgram(p);
+    if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(p));
+    this.programs.set(key, p);
+    return p;
+  }
+
+  setMesh(payload) {
+    const gl = this.gl;
+    if (this.mesh) { gl.deleteVertexArray(this.mesh.vao); for (const b of this.mesh.buffers) gl.deleteBuffer(b); }
+    const vao = gl.createVertexArray();
+    gl.bindVertexArray(vao);
+    const buffers = [];
+    const attrib = (loc, data, size) => {  // locations as mesh.vert's layout qualifiers
+      const b = gl.createBuffer();
+      gl.bindBuffer(gl.ARRAY_BUFFER, b);
+      gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+      gl.enableVertexAttribArray(loc);
+      gl.vertexAttribPointer(loc, size, gl.FLOAT, false, 0, 0);
+      buffers.push(b);
+    };
+    attrib(0, decode(payload.position, Float32Array), 3);
+    attrib(1, decode(payload.normal, Float32Array), 3);
+    attrib(2, decode(payload.uv, Float32Array), 2);
+    attrib(3, decode(payload.tangent, Float32Array), 4);
+    const ib = gl.createBuffer();
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, ib);
+    const index = decode(payload.index, Uint32Array);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, index, gl.STATIC_DRAW);
+    buffers.push(ib);
+    gl.bindVertexArray(null);
+    this.mesh = { vao, buffers, count: index.length, name: payload.name, triangles: payload.triangles };
+  }
+
+  // Renderer._upload: mipmapped RGBA, REPEAT, LINEAR_MIPMAP_LINEAR; colour as SRGB8_ALPHA8 (the GPU linearises
+  // when sampling), the normal map as UNORM8 (samples exactly c / 255).
+  setTexture(kind, image) {
+    const gl = this.gl;
+    if (this.textures[kind]) gl.deleteTexture(this.textures[kind]);
+    const t = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_2D, t);
+    gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
+    gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
+    gl.texImage2D(gl.TEXTURE_2D, 0, kind === "base" ? gl.SRGB8_ALPHA8 : gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, image);
+    gl.generateMipmap(gl.TEXTURE_2D);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.REPEAT);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.REPEAT);
+    this.textures[kind] = t;
+  }
+
+  // One frame. s: {eye, target, fov, lights: [{position: [x,y,z,w], color: [r,g,b]}], ambient, specular,
+  // shininess, shading, frame, debug, uvScale, yFlip, ignoreW, scissor: [x0, x1] in [0, 1] (optional)}
+  async draw(s, { clear = true } = {}) {
+    const gl = this.gl;
+    if (!this.mesh) return;
+    const defines = [];
+    const mapped = s.shading === "normal-mapped" || s.shading === "world-space";
+    if (mapped && this.textures.normal) defines.push("HAS_NORMAL_MAP");
+    if (this.textures.base && !s.debug) defines.push("HAS_BASE_COLOR_MAP");
+    if (s.frame === "orthonormal") defines.push("FRAME_ORTHONORMAL");
+    if (s.shading !== "normal-mapped") defines.push("SHADING_" + s.shading.toUpperCase().replace("-", "_"));
+    if (s.debug) defines.push(s.debug, "AOV_AS_COLOR");
+    const p = await this.program(defines);
+    const w = this.canvas.width, h = this.canvas.height;
+    gl.viewport(0, 0, w, h);
+    gl.disable(gl.SCISSOR_TEST);
+    if (clear) {  // the whole canvas, before any scissor
+      gl.clearColor(0, 0, 0, 0);
+      gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+    }
+    if (s.scissor) {
+      gl.enable(gl.SCISSOR_TEST);
+      const x0 = Math.round(s.scissor[0] * w), x1 = Math.round(s.scissor[1] * w);
+      gl.scissor(x0, 0, Math.max(0, x1 - x0), h);
+    }
+    gl.enable(gl.DEPTH_TEST);
+    gl.enable(gl.CULL_FACE);
+    gl.frontFace(gl.CCW);
+    gl.useProgram(p);
+    const dist = Math.hypot(...sub(s.eye, s.target));
+    const near = Math.max(dist * 0.01, 1e-4), far = dist * 10 + 10;  // Camera.matrices
+    const vp = multiply(perspective(s.fov, w / h, near, far), lookAt(s.eye, s.target));
+    const u = (name) => gl.getUniformLocation(p, name);
+    gl.uniformMatrix4fv(u("u_world"), false, IDENTITY4);
+    gl.uniformMatrix3fv(u("u_world_inverse_transpose"), false, IDENTITY3);
+    gl.uniformMatrix4fv(u("u_view_projection"), false, vp);
+    gl.uniform1f(u("u_det_sign"), 1);
+    gl.uniform3fv(u("u_eye"), s.eye);
+    gl.uniform4fv(u("u_base_color"), [1, 1, 1, 1]);
+    gl.uniform1f(u("u_normal_y_sign"), s.yFlip ? -1 : 1);
+    gl.uniform1f(u("u_handedness_use"), s.ignoreW ? 0 : 1);
+    gl.uniform3fv(u("u_ambient"), [s.ambient, s.ambient, s.ambient]);
+    gl.uniform1f(u("u_specular"), s.specular);
+    gl.uniform1f(u("u_shininess"), s.shininess);
+    gl.uniform1i(u("u_light_count"), s.lights.length);
+    const pos = new Float32Array(32), col = new Float32Array(24);
+    s.lights.forEach((l, i) => { pos.set(l.position, i * 4); col.set(l.color, i * 3); });
+    gl.uniform4fv(u("u_light_position"), pos);
+    gl.uniform3fv(u("u_light_color"), col);
+    if (this.textures.normal) {
+      gl.activeTexture(gl.TEXTURE0);
+      gl.bindTexture(gl.TEXTURE_2D, this.textures.normal);
+      gl.uniform1i(u("u_normal_map"), 0);
+      gl.uniform1f(u("u_normal_scale"), 1);
+      gl.uniformMatrix3fv(u("u_normal_uv"), false, uvMatrix(s.uvScale));
+    }
+    if (this.textures.base) {
+      gl.activeTexture(gl.TEXTURE1);
+      gl.bindTexture(gl.TEXTURE_2D, this.textures.base);
+      gl.uniform1i(u("u_base_color_map"), 1);
+      gl.uniformMatrix3fv(u("u_base_color_uv"), false, uvMatrix(s.uvScale));
+    }
+    gl.bindVertexArray(this.mesh.vao);
+    gl.drawElements(gl.TRIANGLES, this.mesh.count, gl.UNSIGNED_INT, 0);
+    gl.bindVertexArray(null);
+  }
+}
