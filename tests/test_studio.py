@@ -160,6 +160,11 @@ def test_check_and_meshes(client, tmp_path):
     n = normals_from_height(periodic_height(96, seed=5), strength=30, y="directx", bits=8)
     r = post(client, "/api/check?name=dx.png", encode_png(n))
     assert r.status_code == 200 and r.json()["convention"] == "directx" and r.json()["file"] == "dx.png"
+    r = post(client, "/api/convert?name=dx.png&source=directx&to=opengl&bits=16", encode_png(n))
+    back = decode_image_bytes(r.content)
+    assert r.status_code == 200 and back.dtype == np.uint16 and "dx_opengl.png" in r.headers["content-disposition"]
+    assert np.abs(back[..., 1].astype(int) // 257 + n[..., 1].astype(int) - 255).max() <= 1  # green flipped
+    assert post(client, "/api/convert?name=dx.png&to=sideways", encode_png(n)).status_code == 400
     m = client.get("/api/mesh/torus").json()
     assert m["triangles"] > 1000 and len(m["tangent"]) > 0
     assert client.get("/api/mesh/teapot").status_code == 400
@@ -170,17 +175,8 @@ def test_check_and_meshes(client, tmp_path):
     assert r.status_code == 400 and "texture coordinates" in r.json()["error"]
 
 
-def test_cli_studio_refuses_a_port_in_use_and_bad_images(tmp_path):
-    import socket
-
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    s.listen()
-    try:
-        code, _, err = run("studio", "--port", str(s.getsockname()[1]))
-    finally:
-        s.close()
-    assert code == 2 and "--port" in err
+def test_cli_studio_refuses_a_bad_image_before_serving(tmp_path):
+    """(A port in use: tests/test_hardening.py.)"""
     bad = tmp_path / "bad.png"
     bad.write_bytes(b"nope")
     code, _, err = run("studio", str(bad))
@@ -268,6 +264,9 @@ def test_a_control_changes_the_map_and_the_command(page):
     page.wait_for_function(f"Number(document.body.dataset.seq) > {seq}", timeout=30_000)
     page.wait_for_function("document.getElementById('command').value.includes('--strength 30')", timeout=30_000)
     assert page.input_value("#strength") == "30"
+    page.reload()  # a new page counts its requests afresh: none of them may be taken for a stale one
+    page.wait_for_function("document.body.dataset.ready === '1' && Number(document.body.dataset.seq) >= 1",
+                           timeout=90_000)
     assert page.problems == []
 
 

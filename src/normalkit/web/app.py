@@ -117,9 +117,11 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         view, seq = q.get("view"), q.get("seq")
         if not view or not seq or not seq.isdigit():
             return False
-        with seq_lock:
+        with seq_lock:  # keyed by the page's own view id: another page (or a reload) has its own sequence
             if int(seq) < latest.get(view, -1):
                 return True
+            if len(latest) > 1000:
+                latest.clear()
             latest[view] = int(seq)
         return False
 
@@ -245,6 +247,26 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         report = json.loads(out.getvalue())
         report["file"] = entry.name
         return report
+
+    @app.post("/api/convert")
+    async def convert(request: Request, name: str = "map.png", to: str = "opengl", bits: str = "8",
+                      renormalize: str = "0", source: str = ""):
+        """``normalkit convert`` of the uploaded normal map (flip green, renormalise, bit depth), as PNG."""
+        from ..cli import main
+
+        words = ["--to", to, "--bits", bits] + (["--renormalize"] if renormalize == "1" else []) + \
+            (["--from", source] if source else [])
+        data = await _body(request)
+        entry = session.add_upload(name, data)
+        session.images.pop(entry.id, None)
+        out = entry.path.with_name(f"{entry.path.stem}_{to}.png")
+        err = io.StringIO()
+        code = main(["convert", str(entry.path), "-o", str(out), *words], stdout=io.StringIO(), stderr=err)
+        if code != 0:
+            raise NormalkitError(err.getvalue().strip().splitlines()[-1].split("error: ", 1)[-1]
+                                 .replace(str(entry.path), entry.name))
+        return Response(out.read_bytes(), media_type="image/png",
+                        headers={"Content-Disposition": f'attachment; filename="{out.name}"'})
 
     @app.get("/api/mesh/{name}")
     def mesh(name: str):

@@ -11,6 +11,7 @@ const SLIDERS = ["strength", "blur", "min_z"];
 const SWITCHES = ["invert", "dequantize", "dither"];
 let state = null;       // /api/state
 let seq = 0;
+const CLIENT = Math.random().toString(36).slice(2, 12);  // this page's own sequence of map requests
 let inflight = null;    // AbortController of the newest map request
 let mapImage = null;    // ImageBitmap of the current map (full resolution)
 let heightImage = null;
@@ -114,7 +115,7 @@ async function refresh() {
   const n = ++seq;
   const t0 = performance.now();
   try {
-    const r = await api("/api/map.png?" + query({ view: "map", seq: String(n) }), { signal: ctl.signal });
+    const r = await api("/api/map.png?" + query({ view: `map-${CLIENT}`, seq: String(n) }), { signal: ctl.signal });
     if (r.status === 204 || ctl.signal.aborted) return;
     mapImage = await bitmap(r);
     if (view === "height") {
@@ -247,7 +248,26 @@ async function upload(file) {
   } catch (e) { say(e.message, true); }
 }
 
+let checked = null;  // the last map given to "Check a map", for "Convert"
+
+async function convert() {
+  if (!checked) return;
+  const q = new URLSearchParams({ name: checked.name, to: $("conv_to").value, bits: $("conv_bits").value,
+                                  renormalize: $("conv_renorm").checked ? "1" : "0", source: $("conv_from").value });
+  try {
+    const r = await api("/api/convert?" + q, { method: "POST", body: checked, headers: { "X-Normalkit-Token": TOKEN } });
+    const name = (r.headers.get("content-disposition") || "").match(/filename="([^"]+)"/)?.[1] || "converted.png";
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(await r.blob());
+    a.download = name;
+    a.click();
+    say(`saved ${name}`);
+  } catch (e) { say(e.message, true); }
+}
+
 async function check(file) {
+  checked = file;
+  $("convert").disabled = false;
   try {
     const r = await api("/api/check?" + new URLSearchParams({ name: file.name }),
                         { method: "POST", body: file, headers: { "X-Normalkit-Token": TOKEN } });
@@ -295,6 +315,7 @@ function wire() {
   $("bits").addEventListener("input", updateCommand);
   $("copy").addEventListener("click", () => navigator.clipboard?.writeText($("command").value));
   $("download").addEventListener("click", download);
+  $("convert").addEventListener("click", convert);
   $("save_preset").addEventListener("click", () => {
     const o = Object.fromEntries(OPTIONS.map((k) => [k, SWITCHES.includes(k) ? $(k).checked : $(k).value]));
     const a = document.createElement("a");
