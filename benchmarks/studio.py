@@ -45,8 +45,8 @@ def main() -> None:
     try:
         proc.stdout.readline()  # "normalkit studio on ..."
         base = f"http://127.0.0.1:{port}/api/map.png?image=i1&max=512"
-        for i in range(20):  # warm-up: kernels loaded, allocator settled
-            fetch(f"{base}&strength={1 + i % 7}")
+        with concurrent.futures.ThreadPoolExecutor(a.clients) as pool:  # warm-up: kernels, threads, allocator
+            list(pool.map(fetch, [f"{base}&strength={1 + i % 7}" for i in range(a.clients * 25)]))
         serial = [fetch(f"{base}&strength={1 + i % 13}") for i in range(50)]
         before = rss_mb(proc.pid)
         urls = [f"{base}&strength={1 + (i * 7) % 29}&kernel={'sobel' if i % 2 else 'scharr'}"

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import os
 import signal
 import sys
@@ -62,8 +63,10 @@ def build_parser() -> Parser:
     return parser
 
 
+@functools.cache
 def command_parser(name: str) -> argparse.ArgumentParser:
-    """The parser of one subcommand (batches validate manifest rows and rebuild options with it)."""
+    """The parser of one subcommand (batches validate manifest rows with it, the studio its options); built once,
+    since argparse parsers are not changed by parsing."""
     for action in build_parser()._actions:
         if isinstance(action, argparse._SubParsersAction):
             return action.choices[name]

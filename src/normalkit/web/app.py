@@ -9,6 +9,7 @@ superseded, and never puts a request's text into a response header.
 from __future__ import annotations
 
 import base64
+import contextlib
 import functools
 import io
 import json
@@ -125,10 +126,32 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
             latest[view] = int(seq)
         return False
 
+    busy = {"n": 0}
+    busy_lock = threading.Lock()
+
+    @contextlib.contextmanager
+    def cores_shared():
+        """Concurrent requests share the cores: each one's kernels get cores / (requests running) threads, so
+        eight clients do not start eight teams of threads that spin against each other."""
+        import os
+
+        import numba
+
+        with busy_lock:
+            busy["n"] += 1
+            share = max(1, (os.cpu_count() or 1) // busy["n"])
+        numba.set_num_threads(min(share, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+        try:
+            yield
+        finally:
+            with busy_lock:
+                busy["n"] -= 1
+
     def png(a: np.ndarray) -> Response:
         from ..io.png import encode_png
 
-        return Response(encode_png(np.ascontiguousarray(a), compression=1), media_type="image/png",
+        # deflate level 0 (stored): on 127.0.0.1 bytes are free and compression is not
+        return Response(encode_png(np.ascontiguousarray(a), compression=0), media_type="image/png",
                         headers={"Cache-Control": "no-store"})
 
     def size_of(q: dict[str, str]) -> int | None:
@@ -188,8 +211,8 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         if superseded(q):
             return Response(status_code=204)
         entry = session.get(q.get("image", ""))
-        q8 = {**q, "bits": "8"}
-        n, _ = S.normals(entry, q8, max_size=size_of(q))
+        with cores_shared():
+            n, _ = S.normals(entry, {**q, "bits": "8"}, max_size=size_of(q))
         return png(n)
 
     @app.get("/api/height.png")

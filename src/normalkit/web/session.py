@@ -15,7 +15,7 @@ import secrets
 import shutil
 import tempfile
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ GENERATE_OPTIONS = ("strength", "kernel", "blur", "detail", "scales", "source", 
                     "min_z", "dither", "y", "bits")
 SWITCHES = ("invert", "dequantize", "dither")
 FORMATS = {"png": ".png", "tga": ".tga", "tif": ".tif", "exr": ".exr"}
+_height_lock = threading.Lock()
 
 
 @dataclass
@@ -35,6 +36,7 @@ class Entry:
     name: str  #: the file name as the user knows it (shown, and the stem of downloads)
     path: Path  #: the file as received: what the equivalent command reads
     pixels: np.ndarray
+    heights: dict = field(default_factory=dict)  #: the last height made of it, by the options it depends on
 
 
 def safe_name(name: str) -> str:
@@ -148,11 +150,20 @@ def normals(entry: Entry, query: dict[str, str], *, max_size: int | None = None,
 
     args = parse(query)
     pixels = entry.pixels
+    step = 1
     if max_size and max(pixels.shape[:2]) > max_size:
         step = int(np.ceil(max(pixels.shape[:2]) / max_size))
-        pixels = np.ascontiguousarray(pixels[::step, ::step])
         args.strength, args.blur = args.strength / step, args.blur / step
-    return normals_for(height_for(pixels, args), args, bits=bits), args
+    key = (entry.id, step, args.source, args.invert, args.blur, args.dequantize, args.edges)
+    height = entry.heights.get(key)
+    if height is None:  # a slider that moves strength or the kernel reuses the height
+        if step > 1:
+            pixels = np.ascontiguousarray(pixels[::step, ::step])
+        height = height_for(pixels, args)
+        with _height_lock:
+            entry.heights.clear()  # one height per image is kept: the one the sliders are working on
+            entry.heights[key] = height
+    return normals_for(height, args, bits=bits), args
 
 
 def download(entry: Entry, query: dict[str, str], fmt: str) -> tuple[bytes, str]:
