@@ -161,3 +161,14 @@ def test_integer_output_equals_encoding_the_float_output(bits):
     want = encode(normals_from_height(h, strength=25), dither=True, seed=4)  # same noise, same texels
     assert np.abs(d.astype(int) - want.astype(int)).max() <= 1
     assert not np.array_equal(d, q if bits == 8 else encode(f))  # and the dither did change some
+
+
+def test_out_takes_an_rgba_buffer_and_keeps_its_alpha():
+    h = periodic_height(32)
+    for kw in ({}, {"scales": "fine"}):
+        want = normals_from_height(h, strength=8, bits=8, **kw)
+        buf = np.full((32, 32, 4), 255, np.uint8)
+        got = normals_from_height(h, strength=8, bits=8, out=buf, **kw)
+        assert got is buf and np.array_equal(buf[..., :3], want) and (buf[..., 3] == 255).all()
+    with pytest.raises(NormalkitError, match="out"):
+        normals_from_height(h, bits=8, out=np.zeros((32, 32, 4), np.uint16))

@@ -52,14 +52,14 @@ def height_for(pixels, args: argparse.Namespace):
                              dequantize=args.dequantize, edges=args.edges)
 
 
-def normals_for(height, args: argparse.Namespace, *, bits: int | None):
+def normals_for(height, args: argparse.Namespace, *, bits: int | None, out=None):
     """The normal map of ``height`` for the options of ``normalkit generate``: uint8/uint16 texels for ``bits``
-    8/16, float32 vectors for None."""
+    8/16, float32 vectors for None (into ``out`` when given: see normals_from_height)."""
     from ..generate import normals_from_height
 
     scales = args.detail or (_float_list(args.scales, "--scales") if args.scales else None)
     return normals_from_height(height, strength=args.strength, kernel=args.kernel, edges=args.edges,
-                               scales=scales, min_z=args.min_z, y=args.y, bits=bits, dither=args.dither)
+                               scales=scales, min_z=args.min_z, y=args.y, bits=bits, dither=args.dither, out=out)
 
 
 def _preload(bits: int | None) -> None:

@@ -64,6 +64,7 @@ def normals_from_height(
     bits: int | None = None,
     dither: bool = False,
     seed: int = 0,
+    out: NDArray | None = None,
 ) -> NDArray:
     """Tangent-space normals from a height field.
 
@@ -90,6 +91,9 @@ def normals_from_height(
         same pass, which skips the float copy of the whole map.
     dither, seed : bool, int
         Triangular dither before rounding (integer output only), reproducible for a given seed.
+    out : (H, W, 3) or (H, W, 4) array of the output's dtype, optional
+        Where to write the result; a fourth channel is left as it is (an RGBA buffer with alpha already set,
+        as the studio sends to the page). Returned.
 
     Returns
     -------
@@ -116,9 +120,13 @@ def normals_from_height(
     if bits not in (None, 8, 16):
         raise NormalkitError(f"bits: expected None, 8 or 16, got {bits!r}")
     weights = _weights(scales)
+    dtype = {None: np.float32, 8: np.uint8, 16: np.uint16}[bits]
+    if out is not None and (out.dtype != dtype or out.shape[:2] != h.shape or out.ndim != 3
+                            or out.shape[2] not in (3, 4) or not out.flags.c_contiguous):
+        raise NormalkitError(f"out: expected a C-contiguous {h.shape + (3,)} or {h.shape + (4,)} {np.dtype(dtype)} "
+                             f"array, got {out.shape} {out.dtype}")
     if len(weights) == 1:
-        dtype = {None: np.float32, 8: np.uint8, 16: np.uint16}[bits]
-        out = np.empty(h.shape + (3,), dtype)
+        out = np.empty(h.shape + (3,), dtype) if out is None else out
         maxv = 0.0 if bits is None else float(2**bits - 1)
         normals_kernel(h, np.float32(scale), wrap, d, s, float(strength), float(ysign), float(min_z), maxv,
                        _dither_seed(dither and bits is not None, seed), _blocks(), out)
@@ -138,7 +146,11 @@ def normals_from_height(
         gradient_kernel(np.ascontiguousarray(band, np.float32), np.float32(1.0), wrap, d, s, np.float32(wgt),
                         _blocks(), acc)
     normals = normals_from_gradient(acc, strength=strength, min_z=min_z, y=y)
-    return normals if bits is None else encode(normals, bits=bits, dither=dither, seed=seed)
+    result = normals if bits is None else encode(normals, bits=bits, dither=dither, seed=seed)
+    if out is None:
+        return result
+    out[..., :3] = result
+    return out
 
 
 def preload(height_dtype: type = np.uint8, bits: int | None = 8) -> None:

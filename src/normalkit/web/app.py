@@ -18,7 +18,7 @@ from importlib import resources
 
 import numpy as np
 from fastapi import FastAPI, Request
-from fastapi.responses import HTMLResponse, JSONResponse, Response
+from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 
@@ -55,7 +55,8 @@ def builtin_mesh(name: str):
 
     if name not in MESHES:
         raise NormalkitError(f"mesh: expected one of {', '.join(MESHES)}, got {name[:20]!r}")
-    make = {"sphere": lambda: uv_sphere(96, 192), "cube": lambda: cube(1.6), "torus": lambda: torus(0.9, 0.38),
+    make = {"sphere": lambda: uv_sphere(128, 256),  # 65,024 triangles
+            "cube": lambda: cube(1.6), "torus": lambda: torus(0.9, 0.38),
             "plane": lambda: plane(2.0, 2.0), "cylinder": _cylinder}[name]
     mesh, _ = compute_tangents(make())
     return mesh.with_(name=name)
@@ -214,6 +215,28 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         with cores_shared():
             n, _ = S.normals(entry, {**q, "bits": "8"}, max_size=size_of(q))
         return png(n)
+
+    @app.get("/api/map.rgba")
+    def map_rgba(request: Request):
+        """The same map as /api/map.png, as raw RGBA bytes (alpha 255) with its size in two headers: no
+        encoding here and no decoding in the page, which matters for a 4096² map (64 MB on 127.0.0.1)."""
+        q = query(request)
+        if superseded(q):
+            return Response(status_code=204)
+        entry = session.get(q.get("image", ""))
+        with cores_shared():
+            rgba, _ = S.normals(entry, {**q, "bits": "8"}, max_size=size_of(q), rgba=True)
+        h, w = rgba.shape[:2]
+        view = memoryview(rgba).cast("B")
+        step = 4 << 20  # 4 MB pieces straight from the array: no 64 MB copy into one bytes object
+
+        def pieces():
+            for i in range(0, len(view), step):
+                yield view[i:i + step]
+
+        return StreamingResponse(pieces(), media_type="application/octet-stream",
+                                 headers={"Cache-Control": "no-store", "Content-Length": str(len(view)),
+                                          "X-Normalkit-Width": str(w), "X-Normalkit-Height": str(h)})
 
     @app.get("/api/height.png")
     def height_png(request: Request):

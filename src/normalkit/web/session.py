@@ -143,9 +143,11 @@ def command_line(entry: Entry, query: dict[str, str], fmt: str = "png") -> str:
     return shlex.join(["normalkit", "generate", entry.name, "-o", out, *command_words(query)])
 
 
-def normals(entry: Entry, query: dict[str, str], *, max_size: int | None = None, bits: int | None = 8):
+def normals(entry: Entry, query: dict[str, str], *, max_size: int | None = None, bits: int | None = 8,
+            rgba: bool = False):
     """The map of an image for the query's options, as the command computes it. ``max_size`` gives a reduced
-    preview (every k-th texel, slopes and blur scaled so it looks like the full map); None is full size."""
+    preview (every k-th texel, slopes and blur scaled so it looks like the full map); None is full size.
+    ``rgba`` gives (H, W, 4) with alpha 255, written by the kernel itself (what the page draws)."""
     from ..cli.maps import height_for, normals_for
 
     args = parse(query)
@@ -163,7 +165,11 @@ def normals(entry: Entry, query: dict[str, str], *, max_size: int | None = None,
         with _height_lock:
             entry.heights.clear()  # one height per image is kept: the one the sliders are working on
             entry.heights[key] = height
-    return normals_for(height, args, bits=bits), args
+    out = None
+    if rgba:
+        out = np.empty(np.shape(height)[:2] + (4,), np.uint8 if bits == 8 else np.uint16)
+        out[..., 3] = 255 if bits == 8 else 65535
+    return normals_for(height, args, bits=bits, out=out), args
 
 
 def download(entry: Entry, query: dict[str, str], fmt: str) -> tuple[bytes, str]:

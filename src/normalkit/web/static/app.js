@@ -15,6 +15,7 @@ const CLIENT = Math.random().toString(36).slice(2, 12);  // this page's own sequ
 let inflight = null;    // AbortController of the newest map request
 let mapImage = null;    // ImageBitmap of the current map (full resolution)
 let heightImage = null;
+let textureStale = true;  // the GL texture is made from mapImage when a GL view draws (not on every 2D change)
 let albedoImage = null;
 let view = "3d";
 let viewer = null;
@@ -115,26 +116,36 @@ async function refresh() {
   const n = ++seq;
   const t0 = performance.now();
   try {
-    const r = await api("/api/map.png?" + query({ view: `map-${CLIENT}`, seq: String(n) }), { signal: ctl.signal });
+    const r = await api("/api/map.rgba?" + query({ view: `map-${CLIENT}`, seq: String(n) }), { signal: ctl.signal });
     if (r.status === 204 || ctl.signal.aborted) return;
-    mapImage = await bitmap(r);
+    const w = Number(r.headers.get("x-normalkit-width")), h = Number(r.headers.get("x-normalkit-height"));
+    const pixels = new ImageData(new Uint8ClampedArray(await r.arrayBuffer()), w, h);
+    if (ctl.signal.aborted) return;
+    mapImage = await createImageBitmap(pixels, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
+    textureStale = true;
     if (view === "height") {
       const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
       heightImage = await bitmap(h);
     }
-    if (viewer) viewer.setTexture("normal", mapImage);
     say(`${mapImage.width}×${mapImage.height} map in ${Math.round(performance.now() - t0)} ms`);
     document.body.dataset.seq = String(n);
     await draw();
+    document.body.dataset.painted = String(n);  // the map for request n is on screen
+    document.dispatchEvent(new CustomEvent("painted", { detail: n }));
     updateCommand();
   } catch (e) {
     if (e.name !== "AbortError") say(e.message, true);
   }
 }
 
+let albedoFor = null;  // the image whose colour texture the GL view has: fetched when a GL view first needs it
+
 async function loadAlbedo() {
-  const r = await api("/api/albedo.png?" + new URLSearchParams({ image: $("image").value }));
+  const id = $("image").value;
+  if (albedoFor === id) return;
+  const r = await api("/api/albedo.png?" + new URLSearchParams({ image: id }));
   albedoImage = await bitmap(r);
+  albedoFor = id;
   if (viewer) viewer.setTexture("base", albedoImage);
 }
 
@@ -151,8 +162,8 @@ function draw2d() {
   const img = view === "height" ? heightImage : mapImage;
   if (!img) return;
   const box = $("pan").getBoundingClientRect();
-  c.width = Math.max(1, Math.floor(box.width));
-  c.height = Math.max(1, Math.floor(box.height));
+  const cw = Math.max(1, Math.floor(box.width)), ch = Math.max(1, Math.floor(box.height));
+  if (c.width !== cw || c.height !== ch) { c.width = cw; c.height = ch; }  // resizing reallocates: only on change
   const ctx = c.getContext("2d");
   ctx.imageSmoothingEnabled = false;
   ctx.fillStyle = "#1b1b1f";
@@ -195,6 +206,8 @@ async function draw() {
 
 async function draw3d() {
   if (!viewer || !viewer.mesh) return;
+  if (textureStale && mapImage) { viewer.setTexture("normal", mapImage); textureStale = false; }
+  if (albedoFor !== $("image").value) await loadAlbedo();
   const c = $("gl");
   const box = c.parentElement.getBoundingClientRect();
   const scale = moving ? 0.5 : 1;  // half resolution while the view moves, full when it stops
@@ -242,7 +255,6 @@ async function upload(file) {
     const im = await r.json();
     await loadState(im.id);
     say(`loaded ${im.name}, ${im.width}×${im.height}`);
-    await loadAlbedo();
     heightImage = null;
     await refresh();
   } catch (e) { say(e.message, true); }
@@ -287,7 +299,7 @@ function wire() {
   }
   for (const k of SLIDERS) $(k + "_n").addEventListener("input", () => { $(k).value = $(k + "_n").value; refresh(); });
   $("reset").addEventListener("click", () => { resetOptions(); refresh(); });
-  $("image").addEventListener("change", async () => { heightImage = null; await loadAlbedo(); refresh(); });
+  $("image").addEventListener("change", () => { heightImage = null; refresh(); });
   $("file").addEventListener("change", () => $("file").files[0] && upload($("file").files[0]));
   $("check_file").addEventListener("change", () => $("check_file").files[0] && check($("check_file").files[0]));
   document.addEventListener("dragover", (e) => e.preventDefault());
@@ -420,7 +432,6 @@ async function main() {
   setUp();
   wire();
   try { viewer = new Viewer($("gl")); } catch (e) { say(e.message, true); }
-  await loadAlbedo();
   await setView("3d");
   await refresh();
   document.body.dataset.ready = "1";

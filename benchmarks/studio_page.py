@@ -1,0 +1,171 @@
+"""The studio's page in Debian's Chromium (SwiftShader WebGL2 on the CPU), measured where a person feels it:
+
+- a control change to the new map painted, for a 1024² source (2D map view) and a 4096² source;
+- upload of a 4096² PNG to its first preview painted;
+- the 3D view orbiting a 65,024-triangle sphere with a normal map at 1280x720, full resolution and at the half
+  resolution the page uses while the view moves, beside three.js (npm `three`, MeshStandardMaterial with the
+  same maps, the same sphere and size) in the same browser and run.
+
+    .venv/bin/python benchmarks/studio_page.py [--frames 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import http.server
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+import numpy as np
+
+ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu",
+        "--disable-background-networking", "--disable-component-update", "--no-first-run"]
+ROOT = Path(__file__).resolve().parents[1]
+
+LATENCY = """async ([values]) => {
+  const out = [];
+  const el = document.getElementById('strength_n');
+  for (const v of values) {
+    const n = Number(document.body.dataset.seq || 0) + 1;
+    const t0 = performance.now();
+    el.value = String(v); el.dispatchEvent(new Event('input'));
+    await new Promise((ok) => {
+      const f = (e) => { if (e.detail >= n) { document.removeEventListener('painted', f); ok(); } };
+      document.addEventListener('painted', f);
+    });
+    out.push(performance.now() - t0);
+  }
+  return out;
+}"""
+
+ORBIT = """async ([frames, half]) => {
+  const s = window.studio, gl = document.getElementById('gl').getContext('webgl2');
+  s.fixedSize = half ? [640, 360] : [1280, 720];
+  await s.draw();
+  const px = new Uint8Array(4);
+  const t0 = performance.now();
+  for (let i = 0; i < frames; i++) {
+    s.camera.azimuth += 2; await s.draw(); gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  }
+  return frames / ((performance.now() - t0) / 1000);
+}"""
+
+THREE_PAGE = """<!doctype html><html lang="en"><head><meta charset="utf-8"><title>three.js peer</title>
+<script type="importmap">{"imports": {"three": "/three/three.module.js"}}</script></head><body style="margin:0">
+<script type="module">
+import * as THREE from "three";
+const renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
+renderer.setPixelRatio(1);
+renderer.setSize(1280, 720);
+document.body.append(renderer.domElement);
+const scene = new THREE.Scene();
+const camera = new THREE.PerspectiveCamera(40, 1280 / 720, 0.034, 44);
+const load = (url) => new Promise((ok) => new THREE.TextureLoader().load(url, ok));
+const [albedo, normal] = await Promise.all([load("/albedo.png"), load("/normal.png")]);
+albedo.colorSpace = THREE.SRGBColorSpace;
+for (const t of [albedo, normal]) { t.wrapS = t.wrapT = THREE.RepeatWrapping; t.repeat.set(2, 2); }
+const mat = new THREE.MeshStandardMaterial({ map: albedo, normalMap: normal, roughness: 0.6, metalness: 0 });
+scene.add(new THREE.Mesh(new THREE.SphereGeometry(1, 256, 128), mat));
+const sun = new THREE.DirectionalLight(0xffffff, 3); sun.position.set(-0.5, 0.6, 0.8); scene.add(sun);
+scene.add(new THREE.AmbientLight(0xffffff, 0.15));
+window.orbit = async (frames) => {
+  const gl = renderer.getContext(), px = new Uint8Array(4);
+  let a = 0;
+  const draw = () => {
+    a += 0.035; camera.position.set(3.4 * Math.sin(a), 0.9, 3.4 * Math.cos(a)); camera.lookAt(0, 0, 0);
+    renderer.render(scene, camera); gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  };
+  draw();
+  const t0 = performance.now();
+  for (let i = 0; i < frames; i++) draw();
+  return frames / ((performance.now() - t0) / 1000);
+};
+window.ready = true;
+</script></body></html>"""
+
+
+def serve(folder: Path) -> tuple[str, http.server.ThreadingHTTPServer]:
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(folder))
+    handler.log_message = lambda *a: None  # type: ignore[attr-defined]
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    return f"http://127.0.0.1:{srv.server_address[1]}", srv
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--frames", type=int, default=40)
+    a = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    from normalkit.io import write_image
+    from normalkit.textures import value_noise
+
+    tmp = Path(tempfile.mkdtemp(prefix="nk-page-"))
+    src1k = write_image(tmp / "src1k.png", np.round(value_noise(1024, 16, 3) * 255).astype(np.uint8))
+    src4k = write_image(tmp / "src4k.png", np.round(value_noise(4096, 32, 4) * 255).astype(np.uint8))
+    port = 8793
+    proc = subprocess.Popen([str(Path(sys.executable).with_name("normalkit")), "studio", str(src1k), str(src4k),
+                             "--port", str(port)], stdout=subprocess.PIPE, text=True)
+    proc.stdout.readline()
+    try:
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+            page = b.new_page(viewport={"width": 1600, "height": 1000})
+            page.goto(f"http://127.0.0.1:{port}/")
+            page.wait_for_function("document.body.dataset.ready === '1'", timeout=120_000)
+            page.click('[data-view="map"]')
+            page.wait_for_timeout(500)
+            lat1k = page.evaluate(LATENCY, [[8 + (i % 9) * 0.5 + i * 0.01 for i in range(30)]])
+            page.select_option("#image", index=1)
+            page.dispatch_event("#image", "change")
+            page.wait_for_timeout(3000)
+            lat4k = page.evaluate(LATENCY, [[6 + i * 0.37 for i in range(10)]])
+            painted = int(page.evaluate("document.body.dataset.painted"))
+            t = page.evaluate("performance.now()")
+            page.set_input_files("#file", str(src4k))
+            page.wait_for_function(f"Number(document.body.dataset.painted) > {painted}", timeout=60_000)
+            first = page.evaluate("performance.now()") - t
+            page.click('[data-view="3d"]')
+            page.wait_for_timeout(3000)
+            page.select_option("#image", index=2)  # rocks, as the three.js page gets them
+            page.dispatch_event("#image", "change")
+            page.wait_for_timeout(3000)
+            ours_full = page.evaluate(ORBIT, [a.frames, False])
+            ours_half = page.evaluate(ORBIT, [a.frames, True])
+            import urllib.request
+
+            peer = tmp / "peer"
+            peer.mkdir()
+            (peer / "three").symlink_to(ROOT / ".venv" / "npm" / "node_modules" / "three" / "build")
+            (peer / "index.html").write_text(THREE_PAGE)
+            for name, url in (("albedo.png", "/api/albedo.png?image=i3"), ("normal.png", "/api/map.png?image=i3")):
+                (peer / name).write_bytes(urllib.request.urlopen(f"http://127.0.0.1:{port}{url}").read())
+            base, srv = serve(peer)
+            tp = b.new_page(viewport={"width": 1400, "height": 800})
+            tp.goto(base + "/index.html")
+            tp.wait_for_function("window.ready === true", timeout=120_000)
+            three = tp.evaluate("(n) => window.orbit(n)", a.frames)
+            srv.shutdown()
+            b.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    q = lambda v, k: statistics.quantiles(v, n=10)[k - 1] if len(v) > 1 else v[0]  # noqa: E731
+    print(f"control change -> map painted, 1024² source: p50 {statistics.median(lat1k):.0f} ms, "
+          f"p90 {q(lat1k, 9):.0f} ms ({len(lat1k)} changes)")
+    print(f"control change -> map painted, 4096² source: p50 {statistics.median(lat4k):.0f} ms, "
+          f"p90 {q(lat4k, 9):.0f} ms ({len(lat4k)} changes)")
+    print(f"upload of a 4096² PNG -> first map painted: {first:.0f} ms")
+    print(f"3D orbit, 65,024-triangle sphere with a normal map: ours {ours_full:.1f} fps at 1280x720, "
+          f"{ours_half:.1f} fps at 640x360 while moving; three.js MeshStandardMaterial {three:.1f} fps at 1280x720 "
+          f"(full {ours_full / three:.2f}x, moving {ours_half / three:.2f}x)")
+
+
+if __name__ == "__main__":
+    main()
