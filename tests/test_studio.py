@@ -384,3 +384,52 @@ def test_with_mirrored_uvs_ignoring_w_fails_the_check(page, server, tmp_path):
     assert covered > 0.2 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
     covered, mean, within = _compare(ref, _browser_frame(page, ignoreW=True))
     assert mean > 2.0 or within < 0.99, (mean, within)
+
+
+@pytest.mark.parametrize("control, action, word", [
+    ("#kernel", ("select", "scharr"), "--kernel scharr"),
+    ("#source", ("select", "max"), "--source max"),
+    ("#detail", ("select", "fine"), "--detail fine"),
+    ("#edges", ("select", "clamp"), "--edges clamp"),
+    ("#y", ("select", "directx"), "--y directx"),
+    ("#invert", ("check", None), "--invert"),
+    ("#blur_n", ("fill", "2"), "--blur 2"),
+    ("#min_z_n", ("fill", "0.5"), "--min-z 0.5"),
+])
+def test_each_control_changes_its_option_and_only_that(page, control, action, word):
+    page.select_option("#image", index=1)  # rocks: an RGB image, so every source differs
+    page.dispatch_event("#image", "change")
+    page.wait_for_function("document.getElementById('command').value.includes('rocks.png')", timeout=30_000)
+    before = page.input_value("#command")
+    seq = int(page.evaluate("document.body.dataset.painted || 0"))
+    kind, value = action
+    if kind == "select":
+        page.select_option(control, value)
+    elif kind == "check":
+        page.check(control)
+    else:
+        page.fill(control, value)
+    page.dispatch_event(control, "input")
+    page.wait_for_function(f"Number(document.body.dataset.painted) > {seq}", timeout=30_000)
+    page.wait_for_function(f"document.getElementById('command').value.includes({word!r})", timeout=30_000)
+    after = page.input_value("#command")
+    assert after.replace(" " + word, "") == before.replace(" " + word, "")  # nothing else changed
+    assert page.problems == []
+
+
+def test_the_pages_download_is_the_commands_output(page, server, tmp_path):
+    page.select_option("#image", index=0)
+    page.dispatch_event("#image", "change")
+    page.fill("#strength_n", "11")
+    page.dispatch_event("#strength_n", "input")
+    page.select_option("#bits", "16")
+    page.dispatch_event("#bits", "input")
+    page.wait_for_function("document.getElementById('command').value.includes('--bits 16')", timeout=30_000)
+    with page.expect_download(timeout=60_000) as info:
+        page.click("#download")
+    got = Path(info.value.path()).read_bytes()
+    assert info.value.suggested_filename == "photo_normal.png"
+    out = tmp_path / "photo_normal.png"
+    src = server[1].images["i1"].path
+    assert run("generate", str(src), "-o", str(out), "--strength", "11", "--bits", "16")[0] == 0
+    assert got == out.read_bytes()

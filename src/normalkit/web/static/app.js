@@ -54,6 +54,7 @@ function query(extra = {}) {
   const q = options();
   q.set("image", $("image").value);
   for (const [k, v] of Object.entries(extra)) q.set(k, v);
+  if (q.get("bits") === String(state.options.bits.default)) q.delete("bits");  // the command's default
   return q;
 }
 
