@@ -205,27 +205,28 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         return {"id": entry.id, "name": entry.name, "width": int(entry.pixels.shape[1]),
                 "height": int(entry.pixels.shape[0])}
 
+    def the_map(request: Request, *, rgba: bool):
+        """The map for the request's options (8 bits), or None when a newer request superseded it."""
+        q = query(request)
+        if superseded(q):
+            return None
+        entry = session.get(q.get("image", ""))
+        with cores_shared():
+            return S.normals(entry, {**q, "bits": "8"}, max_size=size_of(q), rgba=rgba)[0]
+
     @app.get("/api/map.png")
     def map_png(request: Request):
         """The normal map for the options (8 bits, in the convention asked), full size unless ``max``."""
-        q = query(request)
-        if superseded(q):
-            return Response(status_code=204)
-        entry = session.get(q.get("image", ""))
-        with cores_shared():
-            n, _ = S.normals(entry, {**q, "bits": "8"}, max_size=size_of(q))
-        return png(n)
+        n = the_map(request, rgba=False)
+        return Response(status_code=204) if n is None else png(n)
 
     @app.get("/api/map.rgba")
     def map_rgba(request: Request):
         """The same map as /api/map.png, as raw RGBA bytes (alpha 255) with its size in two headers: no
         encoding here and no decoding in the page, which matters for a 4096² map (64 MB on 127.0.0.1)."""
-        q = query(request)
-        if superseded(q):
+        rgba = the_map(request, rgba=True)
+        if rgba is None:
             return Response(status_code=204)
-        entry = session.get(q.get("image", ""))
-        with cores_shared():
-            rgba, _ = S.normals(entry, {**q, "bits": "8"}, max_size=size_of(q), rgba=True)
         h, w = rgba.shape[:2]
         view = memoryview(rgba).cast("B")
         step = 4 << 20  # 4 MB pieces straight from the array: no 64 MB copy into one bytes object
