@@ -142,7 +142,7 @@ def test_messages_use_option_names(tmp_path, textures):
     out = tmp_path / "o.png"
     run("generate", str(textures / "t00.png"), "-o", str(out))
     code, _, err = run("generate", str(textures / "t00.png"), "-o", str(out))
-    assert code == 2 and "--force" in err and "overwrite=True" not in err
+    assert code == 2 and err.count("--force") == 1 and "overwrite=True" not in err
     code, _, err = run("generate", str(textures / "t00.png"), "-o", str(tmp_path / "p.png"), "--scales", "1,-1")
     assert code == 2 and err.split("error: ")[1].startswith(f"{textures / 't00.png'}: --scales")
 

@@ -118,7 +118,7 @@ def cli_message(message: str) -> str:
 
 @contextlib.contextmanager
 def about(name: str) -> Iterator[None]:
-    """Errors raised inside name ``name`` (an option or a file) unless they already do."""
+    """Errors raised inside name ``name`` (an option or a file), unless they already do."""
     try:
         yield
     except NormalkitError as exc:

@@ -15,7 +15,7 @@ def check_writable(path: str | os.PathLike, *, overwrite: bool) -> Path:
     """Refuse to replace an existing file unless ``overwrite`` is true; return the path."""
     p = Path(path)
     if p.exists() and not overwrite:
-        raise NormalkitError(f"{p}: already exists (pass overwrite=True or --force to replace it)")
+        raise NormalkitError(f"{p}: already exists (pass overwrite=True to replace it)")
     if p.is_dir():
         raise NormalkitError(f"{p}: is a directory, expected a file name")
     if not p.parent.exists():
