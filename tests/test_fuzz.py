@@ -54,6 +54,12 @@ def _image(kind: str) -> tuple[str, bytes]:
         return ".tga", buf.getvalue()
     if kind == "tif":
         return ".tif", cv2.imencode(".tif", (rgb.astype(np.uint16) * 257))[1].tobytes()
+    if kind == "dds":
+        from normalkit.io.dds import dds_bytes
+        from normalkit.maps.compress import compress
+
+        levels, _ = compress(rgb.astype(np.float32) / 127.5 - 1, "bc5", mips=True)
+        return ".dds", dds_bytes(levels, "bc5")
     if kind == "npy":
         buf = io.BytesIO()
         np.save(buf, rgb.astype(np.float32) / 255)
@@ -125,7 +131,7 @@ def small_pixel_limit(monkeypatch):
     monkeypatch.setenv("NORMALKIT_MAX_PIXELS", str(LIMIT))
 
 
-@pytest.mark.parametrize("kind", ["png8", "png16", "jpg", "tga", "tif", "npy"])
+@pytest.mark.parametrize("kind", ["png8", "png16", "jpg", "tga", "tif", "npy", "dds"])
 def test_image_readers(kind, tmp_path_factory):
     from normalkit.io import read_image, read_normal_map
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import IO, Any
@@ -21,9 +22,10 @@ GREEN = ("opengl", "directx")
 def _generate_job(src: Path, dst: Path, *, args: argparse.Namespace, warn: IO[str] | None = None) -> Path:
     import threading
 
-    from ..io import FLOAT_SUFFIXES, convention_meta, read_image, write_image
+    from ..io import COMPRESSED_SUFFIXES, FLOAT_SUFFIXES, convention_meta, read_image, write_image
 
-    integer = dst.suffix.lower() not in FLOAT_SUFFIXES  # quantised in the same pass as the normals
+    compressed = dst.suffix.lower() in COMPRESSED_SUFFIXES  # encoded from the float vectors
+    integer = dst.suffix.lower() not in FLOAT_SUFFIXES and not compressed  # quantised in the same pass
     # load numba and the kernel while the image decodes (see generate.preload)
     loader = threading.Thread(target=_preload, args=(args.bits if integer else None,), daemon=True)
     loader.start()
@@ -34,6 +36,12 @@ def _generate_job(src: Path, dst: Path, *, args: argparse.Namespace, warn: IO[st
         del image  # a 16384² RGB image is 0.8 GB: free it before the normals are made
         result = normals_for(height, args, bits=args.bits if integer else None)
         del height
+    if compressed:  # the kernel wrote the convention's sign already: flip back, the writer applies --y
+        from ..io import write_normal_map
+
+        if args.y == "directx":
+            result[..., 1] *= -1
+        return write_normal_map(dst, result, y=args.y, overwrite=args.force)
     return write_image(dst, result, compression=args.compression, meta=convention_meta(args.y),
                        overwrite=args.force)
 
@@ -241,6 +249,48 @@ def cmd_mips(args, out: IO[str], err: IO[str]) -> int:
     return 0
 
 
+def cmd_encode(args, out: IO[str], err: IO[str]) -> int:
+    """Block-compress normal maps into DDS, with the angular error each mip level costs."""
+    import time
+
+    from ..batch.plan import expand_inputs
+    from ..io import read_normal_map
+    from ..io.dds import write_dds
+    from ..maps.compress import compress, report_dict
+
+    dst = check_output(args.output, suffixes=(".dds",), force=args.force)
+    if args.report:
+        check_output(args.report, suffixes=(".json",), force=args.force, what="--report")
+    paths = expand_inputs(args.maps)
+    if len(paths) != 1:
+        raise NormalkitError("MAP: one map to one file (a batch: normalkit convert 'maps/*.png' -o out/ --ext .dds)")
+    normals, declared = read_normal_map(paths[0], y=args.source_y)
+    y = args.y
+    if y == "directx":  # stored as the convention asks; DDS has no tag for it, the report says it
+        normals = normals.copy()
+        normals[..., 1] *= -1
+    t = time.perf_counter()
+    with about(str(paths[0])):
+        levels, report = compress(normals, args.format, mips=args.mips, quality=args.quality)
+    write_dds(dst, levels, args.format, overwrite=args.force)
+    summary = {"file": str(dst), "source": str(paths[0]), "format": args.format, "quality": args.quality,
+               "convention": y, "levels": report_dict(report), "bytes": dst.stat().st_size,
+               "seconds": round(time.perf_counter() - t, 3)}
+    if args.report:
+        from ..io._atomic import atomic_path
+
+        with atomic_path(args.report, overwrite=args.force) as tmp:
+            tmp.write_text(json.dumps(summary, indent=1))
+    if args.json:
+        dump_json(summary, out)
+    else:
+        top = report[0]
+        print(f"{dst}: {args.format}, {len(levels)} level(s), {summary['bytes']} bytes, green {y}; level 0 "
+              f"{top.width}x{top.height}: mean {top.mean_deg:.3f} deg, p99 {top.p99_deg:.3f}, max {top.max_deg:.2f} "
+              f"({top.bits_per_texel} bits/texel, {top.encode_seconds:.2f} s)", file=out)
+    return 0
+
+
 # ---------------------------------------------------------------- parsers
 def _output_options(p: argparse.ArgumentParser, *, y_help: str) -> None:
     p.add_argument("--y", choices=GREEN, default=DEFAULTS.y, help=y_help)
@@ -331,6 +381,23 @@ def add_parsers(sub) -> None:
     h.add_argument("--from", dest="source_y", choices=GREEN, help="convention of the input (default: its tag)")
     h.add_argument("--force", action="store_true", help="replace an existing output file")
     h.set_defaults(func=cmd_height)
+
+    e = sub.add_parser("encode", help="block-compress a normal map into DDS (BC5, BC7, BC1, RGBA8, RG8)",
+                       epilog="examples:\n  normalkit encode rocks_n.png -o rocks_n.dds --format bc5 --mips\n"
+                              "  normalkit encode rocks_n.png -o rocks_n.dds --format bc7 --quality best --json")
+    e.add_argument("maps", nargs=1, metavar="MAP", help="normal map image")
+    e.add_argument("-o", "--output", required=True, help=".dds (DX10 header)")
+    e.add_argument("--format", choices=("bc5", "bc7", "bc1", "rgba8", "rg8"), default="bc5",
+                   help="bc5: X and Y, Z rebuilt by the shader (desktop and consoles); bc7/bc1: RGB")
+    e.add_argument("--mips", action="store_true", help="the renormalised mip chain too")
+    e.add_argument("--quality", choices=("fast", "normal", "best"), default="normal", help="BC7 encoder effort")
+    e.add_argument("--y", choices=GREEN, default="opengl", help="green convention stored (DDS cannot say it)")
+    e.add_argument("--from", dest="source_y", choices=GREEN, help="convention of the input (default: its tag)")
+    e.add_argument("--report", metavar="REPORT.json", help="per level: angular error (mean, p99, max), bits per "
+                   "texel, encode seconds")
+    e.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    e.add_argument("--force", action="store_true", help="replace existing files")
+    e.set_defaults(func=cmd_encode)
 
     m = sub.add_parser("mips", help="write the mip chain of a normal map",
                        epilog="example:\n  normalkit mips rocks_n.png -o mips/ --toksvig")

@@ -5,6 +5,7 @@ the ``mesh`` extra).
 """
 
 from .images import (
+    COMPRESSED_SUFFIXES,
     FLOAT_SUFFIXES,
     READ_SUFFIXES,
     WRITE_SUFFIXES,
@@ -32,6 +33,6 @@ def write_gltf(path, scene, *, overwrite: bool = False):  # noqa: ANN001
 
 __all__ = [
     "load_scene", "write_gltf",
-    "FLOAT_SUFFIXES", "READ_SUFFIXES", "WRITE_SUFFIXES", "Image", "convention_meta", "decode_image_bytes", "read_image",
-    "read_normal_map", "write_image", "write_normal_map",
+    "COMPRESSED_SUFFIXES", "FLOAT_SUFFIXES", "READ_SUFFIXES", "WRITE_SUFFIXES", "Image", "convention_meta",
+    "decode_image_bytes", "read_image", "read_normal_map", "write_image", "write_normal_map",
 ]

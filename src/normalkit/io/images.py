@@ -33,8 +33,10 @@ from ..errors import NormalkitError
 from ._atomic import atomic_path
 from .png import encode_png, read_png_header
 
-READ_SUFFIXES = (".png", ".jpg", ".jpeg", ".tga", ".tif", ".tiff", ".exr", ".npy")
-WRITE_SUFFIXES = (".png", ".tga", ".tif", ".tiff", ".exr", ".npy")
+READ_SUFFIXES = (".png", ".jpg", ".jpeg", ".tga", ".tif", ".tiff", ".exr", ".npy", ".dds")
+WRITE_SUFFIXES = (".png", ".tga", ".tif", ".tiff", ".exr", ".npy", ".dds")
+#: block-compressed containers: written from normal vectors (write_normal_map), read back as decoded texels
+COMPRESSED_SUFFIXES = (".dds",)
 FLOAT_SUFFIXES = (".exr", ".npy")
 
 
@@ -269,6 +271,15 @@ def read_image(path: str | os.PathLike, *, max_pixels: int | None = None) -> Ima
         a, meta = _read_exr(p, limit)
     elif suffix == ".tga":
         a = _read_tga(p, limit)
+    elif suffix == ".dds":
+        from ..maps.compress import decode_level
+        from .dds import read_dds
+
+        fmt, levels = read_dds(p, max_pixels=limit)
+        try:
+            a = decode_level(levels[0].data, levels[0].width, levels[0].height, fmt)
+        except NormalkitError as exc:
+            raise _fail(p, str(exc)) from None
     else:
         a, meta = _read_cv2(p, p.read_bytes(), limit)
     _check_finite(p, a)
@@ -293,6 +304,9 @@ def write_image(
     if suffix not in WRITE_SUFFIXES:
         raise _fail(p, f"cannot write suffix {suffix!r}; expected one of {', '.join(WRITE_SUFFIXES)}")
     a = np.asarray(pixels)
+    if suffix in COMPRESSED_SUFFIXES:
+        raise _fail(p, "a block-compressed file is written from normal vectors: use write_normal_map or "
+                       "normalkit encode")
     if suffix in (".png", ".tif", ".tiff", ".tga") and a.dtype not in (np.uint8, np.uint16):
         raise _fail(p, f"{suffix} needs uint8 or uint16 pixels, got {a.dtype}")
     if suffix == ".tga" and a.dtype != np.uint8:
@@ -371,7 +385,8 @@ def write_normal_map(
     """Write a Y+ normal map ((H, W, 3) float in [-1, 1]) in convention ``y``, atomically.
 
     Integer formats (.png, .tga, .tif) are encoded with ``bits`` 8 or 16; float formats (.exr, .npy)
-    store float32 vectors. The convention is recorded in PNG and EXR files.
+    store float32 vectors; .dds holds BC5 with the mip chain (``normalkit encode`` offers the other formats).
+    The convention is recorded in PNG and EXR files (DDS has no place for it).
     """
     n = np.asarray(normals, dtype=np.float32)
     if n.ndim != 3 or n.shape[2] != 3:
@@ -382,6 +397,12 @@ def write_normal_map(
         n[..., 1] *= -1.0
     p = Path(path)
     meta = convention_meta(convention)
+    if p.suffix.lower() == ".dds":  # BC5 with its mip chain, as engines load normal maps
+        from ..maps.compress import compress
+        from .dds import write_dds
+
+        levels, _ = compress(n, "bc5", mips=True)
+        return write_dds(p, levels, "bc5", overwrite=overwrite)
     if p.suffix.lower() in FLOAT_SUFFIXES:
         return write_image(p, n, meta=meta, overwrite=overwrite)
     if p.suffix.lower() == ".tga" and bits != 8:

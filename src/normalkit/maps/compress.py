@@ -1,0 +1,158 @@
+"""Block compression of normal maps, the way engines ship them, with the angular error it costs.
+
+Formats (``FORMATS``): ``bc5`` (two channels: X and Y, Z rebuilt as sqrt(1 - x² - y²) by the reader, as a shader
+does), ``bc7`` and ``bc1`` (RGB), and the uncompressed ``rgba8`` and ``rg8``. The block encoders are etcpak's
+(BC1, BC5, BC7: bc7enc's encoder inside it); decoding for the report and for reading files back is
+texture2ddecoder's (Perfare's decoders), a second implementation nobody here wrote. Each mip level is encoded from
+normalkit's renormalised mip chain (``mip_chain``); levels smaller than a block are padded by repeating edges.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..codec import encode, reconstruct_z, renormalize
+from ..errors import NormalkitError
+
+FORMATS = ("bc5", "bc7", "bc1", "rgba8", "rg8")
+QUALITIES = ("fast", "normal", "best")
+#: bits per texel of each format
+BITS_PER_TEXEL = {"bc5": 8, "bc7": 8, "bc1": 4, "rgba8": 32, "rg8": 16}
+BLOCK_BYTES = {"bc5": 16, "bc7": 16, "bc1": 8}
+
+
+@dataclass
+class LevelReport:
+    level: int
+    width: int
+    height: int
+    mean_deg: float
+    p99_deg: float
+    max_deg: float
+    bits_per_texel: int
+    encode_seconds: float
+
+
+@dataclass
+class EncodedLevel:
+    width: int
+    height: int
+    data: bytes
+
+
+def _lib(name: str):
+    """etcpak / texture2ddecoder, or a NormalkitError that says how to get them."""
+    import importlib
+
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        raise NormalkitError(f"block compression needs {name}: pip install 'normalkit[compress]'") from None
+
+
+def _rgba8(normals: NDArray) -> NDArray:
+    """(H, W, 4) uint8: the 8-bit encoding of the map (rounding as docs/conventions.md), alpha 255."""
+    n = encode(np.ascontiguousarray(normals, np.float32), bits=8)
+    out = np.empty(n.shape[:2] + (4,), np.uint8)
+    out[..., :3] = n
+    out[..., 3] = 255
+    return out
+
+
+def _padded(a: NDArray) -> NDArray:
+    """Edges repeated up to a multiple of 4 texels on each side (block encoders take whole blocks)."""
+    h, w = a.shape[:2]
+    return np.pad(a, ((0, -h % 4), (0, -w % 4), (0, 0)), mode="edge")
+
+
+def _bc7_params(quality: str):
+    etcpak = _lib("etcpak")
+    p = etcpak.BC7CompressBlockParams()
+    p.init_linear_weights()  # normal maps are data: no perceptual weighting
+    p.m_perceptual = False
+    p.m_uber_level = {"fast": 0, "normal": 1, "best": 4}[quality]
+    p.m_max_partitions = {"fast": 0, "normal": 16, "best": 64}[quality]
+    return p
+
+
+def encode_level(normals: NDArray, fmt: str, *, quality: str = "normal") -> bytes:
+    """One level, (H, W, 3) float Y+ unit vectors, as the bytes of ``fmt`` (blocks row by row)."""
+    if fmt not in FORMATS:
+        raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    if quality not in QUALITIES:
+        raise NormalkitError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
+    rgba = _rgba8(normals)
+    if fmt == "rgba8":
+        return rgba.tobytes()
+    if fmt == "rg8":
+        return np.ascontiguousarray(rgba[..., :2]).tobytes()
+    etcpak = _lib("etcpak")
+    p = np.ascontiguousarray(_padded(rgba))
+    h, w = p.shape[:2]
+    if fmt == "bc5":
+        return etcpak.compress_bc5(p.tobytes(), w, h)
+    if fmt == "bc1":
+        return etcpak.compress_bc1(p.tobytes(), w, h)
+    return etcpak.compress_bc7(p.tobytes(), w, h, _bc7_params(quality))
+
+
+def decode_level(data: bytes, width: int, height: int, fmt: str) -> NDArray:
+    """The texels a GPU samples from ``data``: (H, W, 2) uint8 for bc5/rg8 (X, Y; the reader rebuilds Z),
+    (H, W, 3) uint8 otherwise."""
+    if fmt == "rgba8":
+        return np.frombuffer(data, np.uint8, width * height * 4).reshape(height, width, 4)[..., :3].copy()
+    if fmt == "rg8":
+        return np.frombuffer(data, np.uint8, width * height * 2).reshape(height, width, 2).copy()
+    texture2ddecoder = _lib("texture2ddecoder")
+    pw, ph = width + (-width % 4), height + (-height % 4)
+    need = (pw // 4) * (ph // 4) * BLOCK_BYTES[fmt]
+    if len(data) < need:
+        raise NormalkitError(f"{fmt}: {len(data)} bytes of blocks for {width}x{height}, expected {need}")
+    decoder = {"bc5": texture2ddecoder.decode_bc5, "bc7": texture2ddecoder.decode_bc7,
+               "bc1": texture2ddecoder.decode_bc1}[fmt]
+    bgra = np.frombuffer(decoder(bytes(data[:need]), pw, ph), np.uint8).reshape(ph, pw, 4)[:height, :width]
+    rgb = bgra[..., [2, 1, 0]]
+    return np.ascontiguousarray(rgb[..., :2] if fmt == "bc5" else rgb)
+
+
+def texels_to_normals(texels: NDArray) -> NDArray:
+    """Decoded texels as the shader reads them: rgb * 2 - 1 normalised, or for two channels Z rebuilt."""
+    v = texels.astype(np.float32) * np.float32(2.0 / 255.0) - np.float32(1.0)
+    return reconstruct_z(v) if v.shape[2] == 2 else renormalize(v)
+
+
+def angular_error(reference: NDArray, decoded: NDArray) -> tuple[float, float, float]:
+    """(mean, p99, max) in degrees between two normal maps (float64, so < 0.02° is resolved)."""
+    a = np.asarray(reference, np.float64)
+    b = np.asarray(decoded, np.float64)
+    cos = np.sum(a * b, axis=-1) / np.maximum(np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1), 1e-300)
+    deg = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return float(deg.mean()), float(np.percentile(deg, 99)), float(deg.max())
+
+
+def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "normal"
+             ) -> tuple[list[EncodedLevel], list[LevelReport]]:
+    """Encode a Y+ map (and its renormalised mip chain); report each level's angular error after decoding."""
+    from .mips import mip_chain
+
+    levels = [m.normals for m in mip_chain(normals)] if mips else [renormalize(np.asarray(normals, np.float32))]
+    out, report = [], []
+    for i, level in enumerate(levels):
+        h, w = level.shape[:2]
+        t = time.perf_counter()
+        data = encode_level(level, fmt, quality=quality)
+        seconds = time.perf_counter() - t
+        back = texels_to_normals(decode_level(data, w, h, fmt))
+        mean, p99, mx = angular_error(level, back)
+        out.append(EncodedLevel(w, h, data))
+        report.append(LevelReport(i, w, h, round(mean, 4), round(p99, 4), round(mx, 4), BITS_PER_TEXEL[fmt],
+                                  round(seconds, 4)))
+    return out, report
+
+
+def report_dict(report: list[LevelReport]) -> list[dict]:
+    return [asdict(r) for r in report]
