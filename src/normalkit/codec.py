@@ -98,8 +98,10 @@ def renormalize(normals: NDArray) -> NDArray:
     huge = ~np.isfinite(length)  # components near float32's limit: their squares overflow
     if huge.any():
         length[huge] = np.linalg.norm(n[huge].astype(np.float64), axis=-1)
-    out = np.empty_like(n)
     ok = length > 1e-12
+    if ok.all():  # the usual case: one division, no masks
+        return n / length[..., None]
+    out = np.empty_like(n)
     np.divide(n, length[..., None], out=out, where=ok[..., None])
     out[~ok] = (0.0, 0.0, 1.0)
     return out

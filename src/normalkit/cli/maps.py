@@ -271,7 +271,8 @@ def cmd_encode(args, out: IO[str], err: IO[str]) -> int:
         normals[..., 1] *= -1
     t = time.perf_counter()
     with about(str(paths[0])):
-        levels, report = compress(normals, args.format, mips=args.mips, quality=args.quality)
+        levels, report = compress(normals, args.format, mips=args.mips, quality=args.quality,
+                                  measure="all" if (args.report or args.json) else "first")
     write_dds(dst, levels, args.format, overwrite=args.force)
     summary = {"file": str(dst), "source": str(paths[0]), "format": args.format, "quality": args.quality,
                "convention": y, "levels": report_dict(report), "bytes": dst.stat().st_size,

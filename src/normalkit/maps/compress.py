@@ -119,24 +119,35 @@ def decode_level(data: bytes, width: int, height: int, fmt: str) -> NDArray:
     return np.ascontiguousarray(rgb[..., :2] if fmt == "bc5" else rgb)
 
 
+_UNPACK = (np.arange(256, dtype=np.float32) * np.float32(2.0 / 255.0) - np.float32(1.0))
+
+
 def texels_to_normals(texels: NDArray) -> NDArray:
-    """Decoded texels as the shader reads them: rgb * 2 - 1 normalised, or for two channels Z rebuilt."""
-    v = texels.astype(np.float32) * np.float32(2.0 / 255.0) - np.float32(1.0)
+    """Decoded 8-bit texels as the shader reads them: rgb * 2 - 1 normalised, or for two channels (x, y) with
+    z = sqrt(1 - x² - y²) rebuilt, normalised."""
+    v = _UNPACK[texels]  # a table: one pass, no float copy of the texels first
     return reconstruct_z(v) if v.shape[2] == 2 else renormalize(v)
 
 
 def angular_error(reference: NDArray, decoded: NDArray) -> tuple[float, float, float]:
-    """(mean, p99, max) in degrees between two normal maps (float64, so < 0.02° is resolved)."""
-    a = np.asarray(reference, np.float64)
-    b = np.asarray(decoded, np.float64)
-    cos = np.sum(a * b, axis=-1) / np.maximum(np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1), 1e-300)
-    deg = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-    return float(deg.mean()), float(np.percentile(deg, 99)), float(deg.max())
+    """(mean, p99, max) in degrees between two maps of unit vectors.
+
+    The angle is 2 asin(|a - b| / 2), which stays exact for small angles in float32 (the arccos of a dot product
+    cannot resolve 0.02 degrees), and costs one pass: a 4096² map in about 0.3 s here."""
+    a = np.asarray(reference, np.float32)
+    b = np.asarray(decoded, np.float32)
+    d = a - b
+    half = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]) * np.float32(0.5)
+    deg = np.degrees(2.0 * np.arcsin(np.minimum(half, np.float32(1.0)))).ravel()
+    k = int(round(0.99 * (deg.size - 1)))
+    p99 = float(np.partition(deg, k)[k])
+    return float(deg.mean(dtype=np.float64)), p99, float(deg.max())
 
 
-def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "normal"
+def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "normal", measure: str = "all"
              ) -> tuple[list[EncodedLevel], list[LevelReport]]:
-    """Encode a Y+ map (and its renormalised mip chain); report each level's angular error after decoding."""
+    """Encode a Y+ map (and its renormalised mip chain); report each level's angular error after decoding
+    (``measure``: "all" levels, "first" only level 0, "none": errors reported as NaN)."""
     from .mips import mip_chain
 
     levels = [m.normals for m in mip_chain(normals)] if mips else [renormalize(np.asarray(normals, np.float32))]
@@ -146,8 +157,10 @@ def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "
         t = time.perf_counter()
         data = encode_level(level, fmt, quality=quality)
         seconds = time.perf_counter() - t
-        back = texels_to_normals(decode_level(data, w, h, fmt))
-        mean, p99, mx = angular_error(level, back)
+        if measure == "all" or (measure == "first" and i == 0):
+            mean, p99, mx = angular_error(level, texels_to_normals(decode_level(data, w, h, fmt)))
+        else:
+            mean = p99 = mx = float("nan")
         out.append(EncodedLevel(w, h, data))
         report.append(LevelReport(i, w, h, round(mean, 4), round(p99, 4), round(mx, 4), BITS_PER_TEXEL[fmt],
                                   round(seconds, 4)))

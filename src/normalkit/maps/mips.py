@@ -30,14 +30,18 @@ def mip_chain(normals: NDArray, *, toksvig: bool = False) -> list[MipLevel]:
     _check_vectors(normals)
     unit = renormalize(np.asarray(normals, np.float32))
     levels = [MipLevel(unit, np.zeros(unit.shape[:2], np.float32) if toksvig else None)]
-    moment = unit.astype(np.float64)
+    # Sums in float64 where the variance is wanted (1 - |mean| is tiny where the map is flat), else float32:
+    # the normals' directions do not need more. No float64 copy of the full map either way.
+    acc = np.float64 if toksvig else np.float32
+    moment = unit
     while max(moment.shape[:2]) > 1:
         h, w = moment.shape[:2]
         a = moment[: h - h % 2 if h > 1 else 1, : w - w % 2 if w > 1 else 1]
         if a.shape[0] > 1:
-            a = 0.5 * (a[0::2] + a[1::2])
+            a = np.add(a[0::2], a[1::2], dtype=acc) * acc(0.5)
         if a.shape[1] > 1:
-            a = 0.5 * (a[:, 0::2] + a[:, 1::2])
+            a = np.add(a[:, 0::2], a[:, 1::2], dtype=acc) * acc(0.5)
+        a = np.asarray(a, acc)
         moment = a
         length = np.sqrt(a[..., 0] * a[..., 0] + a[..., 1] * a[..., 1] + a[..., 2] * a[..., 2])
         var = ((1.0 - length) / np.maximum(length, 1e-6)).astype(np.float32) if toksvig else None
