@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,3 +148,36 @@ def test_generate_and_convert_write_dds_with_mips(tmp_path):
     from normalkit.maps.compress import angular_error
 
     assert angular_error(a, b)[0] < 1.5  # BC5 on a small, strongly sloped map (the smooth-map bounds: above)
+
+
+@pytest.mark.parametrize("fmt, model", [("bc5", 131), ("bc7", 133), ("bc1", 128), ("rgba8", 1), ("rg8", 1)])
+def test_ktx2_files_read_by_ktx_parse(tmp_path, smooth, fmt, model):
+    """The KTX2 writer is hand-made from the specification (no libktx installs here): the npm reader ktx-parse
+    must see the format, the sizes, every level's bytes, the DFD and the green convention we wrote."""
+    import hashlib
+    import os
+
+    from .conftest import node_tool
+
+    base = node_tool("ktx-parse")
+    if base is None:
+        pytest.skip("node or the npm package ktx-parse is missing (make installs it into .venv/npm)")
+    from normalkit.io.ktx2 import VK_FORMAT, read_ktx2
+
+    src = write_normal_map(tmp_path / "n.png", smooth)
+    out = tmp_path / "n.ktx2"
+    assert run("encode", str(src), "-o", str(out), "--format", fmt, "--mips", "--y", "directx")[0] == 0
+    tool = Path(__file__).parent / "tools" / "read_ktx2.js"
+    seen = json.loads(subprocess.run(["node", str(tool), str(out)], capture_output=True, text=True,
+                                     check=True, timeout=60, env={**os.environ, "NODE_PATH": str(base)}).stdout)
+    _, levels, pairs = read_ktx2(out, max_pixels=1 << 20)
+    assert seen["vkFormat"] == VK_FORMAT[fmt] and (seen["pixelWidth"], seen["pixelHeight"]) == (256, 256)
+    assert [lv["sha256"] for lv in seen["levels"]] == [hashlib.sha256(lv.data).hexdigest() for lv in levels]
+    assert len(levels) == 9 and seen["keyValue"]["normalkit:convention"] == "directx" == pairs["normalkit:convention"]
+    assert seen["keyValue"]["KTXorientation"] == "rd"
+    assert seen["colorModel"] == model and seen["transferFunction"] == 1
+    assert len(seen["samples"]) == {"bc5": 2, "rgba8": 4, "rg8": 2}.get(fmt, 1)
+    n, declared = read_normal_map(out)  # the tag is read back: the map comes out Y+ again
+    from normalkit.maps.compress import angular_error
+
+    assert declared is not None and declared.value == "directx" and angular_error(smooth, n)[0] < BOUNDS[fmt][0]

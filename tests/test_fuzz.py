@@ -60,6 +60,12 @@ def _image(kind: str) -> tuple[str, bytes]:
 
         levels, _ = compress(rgb.astype(np.float32) / 127.5 - 1, "bc5", mips=True)
         return ".dds", dds_bytes(levels, "bc5")
+    if kind == "ktx2":
+        from normalkit.io.ktx2 import ktx2_bytes
+        from normalkit.maps.compress import compress
+
+        levels, _ = compress(rgb.astype(np.float32) / 127.5 - 1, "bc7", mips=True)
+        return ".ktx2", ktx2_bytes(levels, "bc7", convention="opengl")
     if kind == "npy":
         buf = io.BytesIO()
         np.save(buf, rgb.astype(np.float32) / 255)
@@ -131,7 +137,7 @@ def small_pixel_limit(monkeypatch):
     monkeypatch.setenv("NORMALKIT_MAX_PIXELS", str(LIMIT))
 
 
-@pytest.mark.parametrize("kind", ["png8", "png16", "jpg", "tga", "tif", "npy", "dds"])
+@pytest.mark.parametrize("kind", ["png8", "png16", "jpg", "tga", "tif", "npy", "dds", "ktx2"])
 def test_image_readers(kind, tmp_path_factory):
     from normalkit.io import read_image, read_normal_map
 

@@ -254,11 +254,11 @@ def cmd_encode(args, out: IO[str], err: IO[str]) -> int:
     import time
 
     from ..batch.plan import expand_inputs
-    from ..io import read_normal_map
-    from ..io.dds import write_dds
-    from ..maps.compress import compress, report_dict
+    from ..io import COMPRESSED_SUFFIXES, read_normal_map
+    from ..io.images import write_compressed
+    from ..maps.compress import report_dict
 
-    dst = check_output(args.output, suffixes=(".dds",), force=args.force)
+    dst = check_output(args.output, suffixes=COMPRESSED_SUFFIXES, force=args.force)
     if args.report:
         check_output(args.report, suffixes=(".json",), force=args.force, what="--report")
     paths = expand_inputs(args.maps)
@@ -266,14 +266,13 @@ def cmd_encode(args, out: IO[str], err: IO[str]) -> int:
         raise NormalkitError("MAP: one map to one file (a batch: normalkit convert 'maps/*.png' -o out/ --ext .dds)")
     normals, declared = read_normal_map(paths[0], y=args.source_y)
     y = args.y
-    if y == "directx":  # stored as the convention asks; DDS has no tag for it, the report says it
+    if y == "directx":  # stored as the convention asks; KTX2 records it, DDS cannot (the report says it)
         normals = normals.copy()
         normals[..., 1] *= -1
     t = time.perf_counter()
     with about(str(paths[0])):
-        levels, report = compress(normals, args.format, mips=args.mips, quality=args.quality,
-                                  measure="all" if (args.report or args.json) else "first")
-    write_dds(dst, levels, args.format, overwrite=args.force)
+        _, report = write_compressed(dst, normals, args.format, mips=args.mips, quality=args.quality, convention=y,
+                                     measure="all" if (args.report or args.json) else "first", overwrite=args.force)
     summary = {"file": str(dst), "source": str(paths[0]), "format": args.format, "quality": args.quality,
                "convention": y, "levels": report_dict(report), "bytes": dst.stat().st_size,
                "seconds": round(time.perf_counter() - t, 3)}
@@ -286,7 +285,7 @@ def cmd_encode(args, out: IO[str], err: IO[str]) -> int:
         dump_json(summary, out)
     else:
         top = report[0]
-        print(f"{dst}: {args.format}, {len(levels)} level(s), {summary['bytes']} bytes, green {y}; level 0 "
+        print(f"{dst}: {args.format}, {len(report)} level(s), {summary['bytes']} bytes, green {y}; level 0 "
               f"{top.width}x{top.height}: mean {top.mean_deg:.3f} deg, p99 {top.p99_deg:.3f}, max {top.max_deg:.2f} "
               f"({top.bits_per_texel} bits/texel, {top.encode_seconds:.2f} s)", file=out)
     return 0
@@ -383,16 +382,16 @@ def add_parsers(sub) -> None:
     h.add_argument("--force", action="store_true", help="replace an existing output file")
     h.set_defaults(func=cmd_height)
 
-    e = sub.add_parser("encode", help="block-compress a normal map into DDS (BC5, BC7, BC1, RGBA8, RG8)",
+    e = sub.add_parser("encode", help="block-compress a normal map into DDS or KTX2 (BC5, BC7, BC1, RGBA8, RG8)",
                        epilog="examples:\n  normalkit encode rocks_n.png -o rocks_n.dds --format bc5 --mips\n"
                               "  normalkit encode rocks_n.png -o rocks_n.dds --format bc7 --quality best --json")
     e.add_argument("maps", nargs=1, metavar="MAP", help="normal map image")
-    e.add_argument("-o", "--output", required=True, help=".dds (DX10 header)")
+    e.add_argument("-o", "--output", required=True, help=".dds, or .ktx2 (which also records the green convention)")
     e.add_argument("--format", choices=("bc5", "bc7", "bc1", "rgba8", "rg8"), default="bc5",
                    help="bc5: X and Y, Z rebuilt by the shader (desktop and consoles); bc7/bc1: RGB")
     e.add_argument("--mips", action="store_true", help="the renormalised mip chain too")
     e.add_argument("--quality", choices=("fast", "normal", "best"), default="normal", help="BC7 encoder effort")
-    e.add_argument("--y", choices=GREEN, default="opengl", help="green convention stored (DDS cannot say it)")
+    e.add_argument("--y", choices=GREEN, default="opengl", help="green convention stored (KTX2 records it, DDS cannot)")
     e.add_argument("--from", dest="source_y", choices=GREEN, help="convention of the input (default: its tag)")
     e.add_argument("--report", metavar="REPORT.json", help="per level: angular error (mean, p99, max), bits per "
                    "texel, encode seconds")

@@ -33,10 +33,10 @@ from ..errors import NormalkitError
 from ._atomic import atomic_path
 from .png import encode_png, read_png_header
 
-READ_SUFFIXES = (".png", ".jpg", ".jpeg", ".tga", ".tif", ".tiff", ".exr", ".npy", ".dds")
-WRITE_SUFFIXES = (".png", ".tga", ".tif", ".tiff", ".exr", ".npy", ".dds")
+READ_SUFFIXES = (".png", ".jpg", ".jpeg", ".tga", ".tif", ".tiff", ".exr", ".npy", ".dds", ".ktx2")
+WRITE_SUFFIXES = (".png", ".tga", ".tif", ".tiff", ".exr", ".npy", ".dds", ".ktx2")
 #: block-compressed containers: written from normal vectors (write_normal_map), read back as decoded texels
-COMPRESSED_SUFFIXES = (".dds",)
+COMPRESSED_SUFFIXES = (".dds", ".ktx2")
 FLOAT_SUFFIXES = (".exr", ".npy")
 
 
@@ -271,11 +271,17 @@ def read_image(path: str | os.PathLike, *, max_pixels: int | None = None) -> Ima
         a, meta = _read_exr(p, limit)
     elif suffix == ".tga":
         a = _read_tga(p, limit)
-    elif suffix == ".dds":
+    elif suffix in COMPRESSED_SUFFIXES:
         from ..maps.compress import decode_level
-        from .dds import read_dds
 
-        fmt, levels = read_dds(p, max_pixels=limit)
+        if suffix == ".dds":
+            from .dds import read_dds
+
+            fmt, levels = read_dds(p, max_pixels=limit)
+        else:
+            from .ktx2 import read_ktx2
+
+            fmt, levels, meta = read_ktx2(p, max_pixels=limit)
         try:
             a = decode_level(levels[0].data, levels[0].width, levels[0].height, fmt)
         except NormalkitError as exc:
@@ -339,6 +345,26 @@ def write_image(
     return p
 
 
+def write_compressed(path: str | os.PathLike, normals: NDArray, fmt: str, *, mips: bool, convention: str,
+                     quality: str = "normal", measure: str = "none", overwrite: bool = False):
+    """Block-compress ``normals`` (already in the stored convention) into .dds or .ktx2 by the suffix; returns
+    (path, per-level report)."""
+    from ..maps.compress import compress
+
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in COMPRESSED_SUFFIXES:
+        raise _fail(p, f"expected a {' or '.join(COMPRESSED_SUFFIXES)} file name")
+    levels, report = compress(normals, fmt, mips=mips, quality=quality, measure=measure)
+    if suffix == ".dds":
+        from .dds import write_dds
+
+        return write_dds(p, levels, fmt, overwrite=overwrite), report
+    from .ktx2 import write_ktx2
+
+    return write_ktx2(p, levels, fmt, convention=convention, overwrite=overwrite), report
+
+
 def read_normal_map(
     path: str | os.PathLike,
     *,
@@ -397,12 +423,8 @@ def write_normal_map(
         n[..., 1] *= -1.0
     p = Path(path)
     meta = convention_meta(convention)
-    if p.suffix.lower() == ".dds":  # BC5 with its mip chain, as engines load normal maps
-        from ..maps.compress import compress
-        from .dds import write_dds
-
-        levels, _ = compress(n, "bc5", mips=True)
-        return write_dds(p, levels, "bc5", overwrite=overwrite)
+    if p.suffix.lower() in COMPRESSED_SUFFIXES:  # BC5 with its mip chain, as engines load normal maps
+        return write_compressed(p, n, "bc5", mips=True, convention=convention.value, overwrite=overwrite)[0]
     if p.suffix.lower() in FLOAT_SUFFIXES:
         return write_image(p, n, meta=meta, overwrite=overwrite)
     if p.suffix.lower() == ".tga" and bits != 8:
