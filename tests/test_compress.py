@@ -181,3 +181,18 @@ def test_ktx2_files_read_by_ktx_parse(tmp_path, smooth, fmt, model):
     from normalkit.maps.compress import angular_error
 
     assert declared is not None and declared.value == "directx" and angular_error(smooth, n)[0] < BOUNDS[fmt][0]
+
+
+def test_toksvig_variance_rides_in_alpha(tmp_path, smooth):
+    from normalkit.maps import mip_chain
+    from normalkit.maps.compress import compress
+
+    levels, _ = compress(smooth, "rgba8", mips=True, toksvig=True)
+    chain = mip_chain(smooth, toksvig=True)
+    for lv, ref in zip(levels, chain, strict=True):
+        alpha = np.frombuffer(lv.data, np.uint8).reshape(lv.height, lv.width, 4)[..., 3]
+        assert np.array_equal(alpha, np.round(np.clip(ref.variance, 0, 1) * 255).astype(np.uint8))
+    assert np.frombuffer(levels[-1].data, np.uint8)[3] > 0  # the 1x1 level carries the whole map's variance
+    src = write_normal_map(tmp_path / "n.png", smooth)
+    code, _, err = run("encode", str(src), "-o", str(tmp_path / "n.dds"), "--format", "bc5", "--toksvig")
+    assert code == 2 and "alpha" in err and not (tmp_path / "n.dds").exists()

@@ -272,7 +272,8 @@ def cmd_encode(args, out: IO[str], err: IO[str]) -> int:
     t = time.perf_counter()
     with about(str(paths[0])):
         _, report = write_compressed(dst, normals, args.format, mips=args.mips, quality=args.quality, convention=y,
-                                     measure="all" if (args.report or args.json) else "first", overwrite=args.force)
+                                     measure="all" if (args.report or args.json) else "first", toksvig=args.toksvig,
+                                     overwrite=args.force)
     summary = {"file": str(dst), "source": str(paths[0]), "format": args.format, "quality": args.quality,
                "convention": y, "levels": report_dict(report), "bytes": dst.stat().st_size,
                "seconds": round(time.perf_counter() - t, 3)}
@@ -390,6 +391,7 @@ def add_parsers(sub) -> None:
     e.add_argument("--format", choices=("bc5", "bc7", "bc1", "rgba8", "rg8"), default="bc5",
                    help="bc5: X and Y, Z rebuilt by the shader (desktop and consoles); bc7/bc1: RGB")
     e.add_argument("--mips", action="store_true", help="the renormalised mip chain too")
+    e.add_argument("--toksvig", action="store_true", help="each level's Toksvig variance in alpha (rgba8, bc7)")
     e.add_argument("--quality", choices=("fast", "normal", "best"), default="normal", help="BC7 encoder effort")
     e.add_argument("--y", choices=GREEN, default="opengl", help="green convention stored (KTX2 records it, DDS cannot)")
     e.add_argument("--from", dest="source_y", choices=GREEN, help="convention of the input (default: its tag)")

@@ -346,7 +346,7 @@ def write_image(
 
 
 def write_compressed(path: str | os.PathLike, normals: NDArray, fmt: str, *, mips: bool, convention: str,
-                     quality: str = "normal", measure: str = "none", overwrite: bool = False):
+                     quality: str = "normal", measure: str = "none", toksvig: bool = False, overwrite: bool = False):
     """Block-compress ``normals`` (already in the stored convention) into .dds or .ktx2 by the suffix; returns
     (path, per-level report)."""
     from ..maps.compress import compress
@@ -355,7 +355,7 @@ def write_compressed(path: str | os.PathLike, normals: NDArray, fmt: str, *, mip
     suffix = p.suffix.lower()
     if suffix not in COMPRESSED_SUFFIXES:
         raise _fail(p, f"expected a {' or '.join(COMPRESSED_SUFFIXES)} file name")
-    levels, report = compress(normals, fmt, mips=mips, quality=quality, measure=measure)
+    levels, report = compress(normals, fmt, mips=mips, quality=quality, measure=measure, toksvig=toksvig)
     if suffix == ".dds":
         from .dds import write_dds
 

@@ -79,13 +79,18 @@ def _bc7_params(quality: str):
     return p
 
 
-def encode_level(normals: NDArray, fmt: str, *, quality: str = "normal") -> bytes:
-    """One level, (H, W, 3) float Y+ unit vectors, as the bytes of ``fmt`` (blocks row by row)."""
+def encode_level(normals: NDArray, fmt: str, *, quality: str = "normal", alpha: NDArray | None = None) -> bytes:
+    """One level, (H, W, 3) float Y+ unit vectors, as the bytes of ``fmt`` (blocks row by row). ``alpha`` (H, W)
+    in [0, 1] goes into the alpha channel of rgba8 and bc7 (the Toksvig variance)."""
     if fmt not in FORMATS:
         raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     if quality not in QUALITIES:
         raise NormalkitError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
     rgba = _rgba8(normals)
+    if alpha is not None:
+        if fmt not in ("rgba8", "bc7"):
+            raise NormalkitError(f"toksvig: {fmt} has no alpha channel for the variance; use rgba8 or bc7")
+        rgba[..., 3] = np.round(np.clip(alpha, 0, 1) * 255).astype(np.uint8)
     if fmt == "rgba8":
         return rgba.tobytes()
     if fmt == "rg8":
@@ -144,18 +149,24 @@ def angular_error(reference: NDArray, decoded: NDArray) -> tuple[float, float, f
     return float(deg.mean(dtype=np.float64)), p99, float(deg.max())
 
 
-def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "normal", measure: str = "all"
-             ) -> tuple[list[EncodedLevel], list[LevelReport]]:
+def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "normal", measure: str = "all",
+             toksvig: bool = False) -> tuple[list[EncodedLevel], list[LevelReport]]:
     """Encode a Y+ map (and its renormalised mip chain); report each level's angular error after decoding
-    (``measure``: "all" levels, "first" only level 0, "none": errors reported as NaN)."""
+    (``measure``: "all" levels, "first" only level 0, "none": errors reported as NaN). ``toksvig`` puts each
+    level's Toksvig variance (docs/conventions.md: clip(sigma², 0, 1)) in the alpha channel (rgba8, bc7)."""
     from .mips import mip_chain
 
-    levels = [m.normals for m in mip_chain(normals)] if mips else [renormalize(np.asarray(normals, np.float32))]
+    if toksvig and fmt not in ("rgba8", "bc7"):
+        raise NormalkitError(f"toksvig: {fmt} has no alpha channel for the variance; use rgba8 or bc7")
+    chain = mip_chain(normals, toksvig=toksvig) if mips or toksvig else None
+    if chain is not None and not mips:
+        chain = chain[:1]
+    levels = [m.normals for m in chain] if chain is not None else [renormalize(np.asarray(normals, np.float32))]
     out, report = [], []
     for i, level in enumerate(levels):
         h, w = level.shape[:2]
         t = time.perf_counter()
-        data = encode_level(level, fmt, quality=quality)
+        data = encode_level(level, fmt, quality=quality, alpha=chain[i].variance if chain and toksvig else None)
         seconds = time.perf_counter() - t
         if measure == "all" or (measure == "first" and i == 0):
             mean, p99, mx = angular_error(level, texels_to_normals(decode_level(data, w, h, fmt)))
