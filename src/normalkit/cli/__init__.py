@@ -51,7 +51,7 @@ def install_signal_handlers() -> None:
 
 def build_parser() -> Parser:
     parser = Parser(prog="normalkit", description="Tangent-space normal mapping: generate, inspect, convert, "
-                    "bake and render normal maps. `normalkit COMMAND --help` shows a command's options and "
+                    "bake and render normal maps.\n`normalkit COMMAND --help` shows a command's options and "
                     "examples.")
     parser.add_argument("--version", action="version", version=f"normalkit {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
