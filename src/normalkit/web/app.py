@@ -96,16 +96,7 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
 
         return error(400, cli_message(str(exc)))  # the options by the names the command line gives them
 
-    @app.middleware("http")
-    async def guard(request: Request, call_next):
-        """State-changing requests: same origin (or none, from a non-browser client) and the page's token."""
-        if request.method not in ("GET", "HEAD"):
-            origin = request.headers.get("origin")
-            if origin is not None and origin not in origins:
-                return error(403, "requests from other origins are refused")
-            if request.headers.get("x-normalkit-token") != session.token:
-                return error(403, "missing or wrong token (reload the page)")
-        return await call_next(request)
+    app.add_middleware(_Guard, origins=origins, token=session.token)
 
     def query(request: Request) -> dict[str, str]:
         q = dict(request.query_params)
@@ -352,6 +343,28 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
 
     app.mount("/static", StaticFiles(directory=str(static)), name="static")
     return app
+
+
+class _Guard:
+    """State-changing requests: same origin (or none, from a non-browser client) and the page's token. A plain
+    ASGI middleware: Starlette's BaseHTTPMiddleware would copy every (streamed) response through a queue."""
+
+    def __init__(self, app, *, origins: set[str], token: str):
+        self.app, self.origins, self.token = app, origins, token
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] == "http" and scope["method"] not in ("GET", "HEAD"):
+            headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
+            origin = headers.get("origin")
+            problem = None
+            if origin is not None and origin not in self.origins:
+                problem = "requests from other origins are refused"
+            elif headers.get("x-normalkit-token") != self.token:
+                problem = "missing or wrong token (reload the page)"
+            if problem:
+                await JSONResponse({"error": problem}, status_code=403)(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
 
 
 async def _body(request: Request) -> bytes:
