@@ -306,3 +306,17 @@ def test_a_longer_wall_is_framed_whole(tmp_path):
     drawn = ~np.isnan(np.load(out)[..., 0])
     cols = np.flatnonzero(drawn.any(axis=0))
     assert cols[0] > 0 and cols[-1] < 159 and cols[-1] - cols[0] > 0.8 * 160  # whole, and not tiny
+
+
+def test_the_first_run_says_that_kernels_compile_and_later_runs_do_not(tmp_path, textures):
+    """A fresh numba cache (its own NUMBA_CACHE_DIR): the note once, then silence."""
+    n = tmp_path / "n.png"
+    write_normal_map(n, np.dstack([np.zeros((8, 8, 2)), np.ones((8, 8))]).astype(np.float32))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    notes = []
+    for i in range(2):
+        p = subprocess.run([sys.executable, "-m", "normalkit", "convert", str(n), "-o", str(tmp_path / f"c{i}.png")],
+                           capture_output=True, text=True, env=env, timeout=300)
+        assert p.returncode == 0, p.stderr
+        notes.append("compiling normalkit's kernels" in p.stderr)
+    assert notes == [True, False]

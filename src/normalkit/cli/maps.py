@@ -146,7 +146,6 @@ def cmd_check(args, out: IO[str], err: IO[str]) -> int:
     from .batching import run_folder
 
     if args.output is not None:  # a report per map, <stem>.json in the folder, as a batch
-        args.ext = ".json"
         return run_folder(args, expand_inputs(args.maps), command="check", name="{stem}", suffix=".json", err=err)
     paths = expand_inputs(args.maps)
     if len(paths) > 1:
