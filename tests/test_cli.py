@@ -140,7 +140,7 @@ def test_render_png_and_aov(tmp_path):
     pytest.importorskip("moderngl")
     png = tmp_path / "r.png"
     code, _, err = run("render", "cube", "-o", str(png), "--size", "64x48", "--light", "dir:1,0.3,0.2",
-                       "--light", "point:2,2,2:3", "--shading", "world-space", "--samples", "2")
+                       "--light", "point:2,2,2:3", "--normals", "world-space", "--samples", "2")
     assert code == 0, err
     assert np.asarray(PILImage.open(png)).shape == (48, 64, 4)
     npy = tmp_path / "n.npy"

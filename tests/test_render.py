@@ -95,7 +95,7 @@ def test_flat_map_reproduces_vertex_shading_exactly(renderer):
     lights = [render.Light(vector=(-0.5, 0.6, 0.8)), render.Light("point", (2, 1, 2), intensity=3)]
     s = render.RenderSettings(size=(128, 128), camera=render.Camera(eye=(0, 0, 3.5)), lights=lights)
     mapped = renderer.render(sc, s).pixels
-    s.shading = "vertex"
+    s.normals = "vertex"
     vertex = renderer.render(sc, s).pixels
     assert np.array_equal(mapped, vertex)
 
@@ -103,9 +103,9 @@ def test_flat_map_reproduces_vertex_shading_exactly(renderer):
 def _face_brightness(renderer, sc, light, shading):
     cam = render.Camera(eye=(3.0, 2.4, 3.6))
     s = render.RenderSettings(size=(128, 128), camera=cam, lights=[render.Light(vector=light)], ambient=0.0,
-                              specular=0.0, shading="vertex", aov="normal")
+                              specular=0.0, normals="vertex", aov="normal")
     geo = renderer.render(sc, s)
-    s.aov, s.shading = None, shading
+    s.aov, s.normals = None, shading
     img = renderer.render(sc, s).pixels[..., :3].astype(float).mean(-1)
     out = {}
     for axis, name in ((0, "+X"), (1, "+Y"), (2, "+Z")):
@@ -257,3 +257,17 @@ def test_a_mesh_is_uploaded_once_for_all_its_passes(renderer):
         renderer.render(sc, render.RenderSettings(size=(32, 32), aov=aov))
     assert len(renderer._buffers) == 1 and len(renderer._vaos) == 4  # one upload, a vertex array per program
 
+
+
+def test_two_renderers_in_one_thread_draw_the_same_picture(renderer):
+    """A second Renderer makes its own context current; drawing with the first afterwards must still work."""
+    sc = scenes.builtin("rocks-sphere")
+    s = render.RenderSettings(size=(96, 96))
+    first = renderer.render(sc, s).pixels
+    other = render.Renderer()
+    try:
+        assert np.array_equal(other.render(sc, s).pixels, first)
+        assert np.array_equal(renderer.render(sc, s).pixels, first)
+    finally:
+        other.release()
+    assert np.array_equal(renderer.render(sc, s).pixels, first)

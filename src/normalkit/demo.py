@@ -90,7 +90,7 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
     say("rocks sphere: flat vs normal-mapped")
     sphere = scenes.rocks_sphere(size=size)
     tris = len(sphere.instances[0].mesh.faces)
-    flat = shot(sphere, "rocks-sphere", shading="vertex")
+    flat = shot(sphere, "rocks-sphere", normals="vertex")
     mapped = shot(sphere, "rocks-sphere")
     save("sphere_flat_vs_mapped.png", _side_by_side(_label(flat, f"what we have: {tris} triangles, no map"),
                                                     _label(mapped, f"what we want: the same {tris}, plus a map")),
@@ -99,7 +99,7 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
     frames = []
     for a in np.linspace(0, 2 * np.pi, 24, endpoint=False):
         lt = [Light(vector=(np.cos(a), 0.5, np.sin(a) + 0.3))]
-        frames.append(_side_by_side(shot(sphere, "rocks-sphere", w=240, h=200, shading="vertex", lights=lt),
+        frames.append(_side_by_side(shot(sphere, "rocks-sphere", w=240, h=200, normals="vertex", lights=lt),
                                     shot(sphere, "rocks-sphere", w=240, h=200, lights=lt))[..., :3])
     _save_gif(out_dir / "sphere_moving_light.gif", frames)
     figures.append(("Per-pixel normals", "sphere_moving_light.gif", "A light circles the sphere: only the "
@@ -132,7 +132,7 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
     say("cube: the same map on every face, world space vs tangent space")
     cube = scenes.cube_scene(size=size)
     lt = [Light(vector=(1.0, 0.3, 0.2))]
-    wrong = shot(cube, "cube", shading="world-space", lights=lt)
+    wrong = shot(cube, "cube", normals="world-space", lights=lt)
     right = shot(cube, "cube", lights=lt)
     save("cube_world_vs_tangent.png", _side_by_side(_label(wrong, "wrong: the map used as world-space normals"),
                                                     _label(right, "right: tangent space, through the TBN matrix")),
@@ -177,7 +177,7 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
     view = Camera(eye=(1.6, -1.5, 2.2), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0))
     lt = [Light(vector=(-0.5, 0.8, 0.7))]
     hi_img = r.render(one(high, grey, []), RenderSettings(size=(380, 320), camera=view, lights=lt,
-                                                          shading="vertex")).pixels
+                                                          normals="vertex")).pixels
     lo_img = r.render(panel, RenderSettings(size=(380, 320), camera=view, lights=lt)).pixels
     bare = r.render(one(low, grey, []), RenderSettings(size=(380, 320), camera=view, lights=lt)).pixels
     save("bake_high_vs_low.png", _side_by_side(_label(hi_img, f"high-poly: {len(high.faces)} triangles"),

@@ -40,6 +40,7 @@ class Mesh:
     normals : (n, 3) float32 unit vectors, or None
     uvs : list of (n, 2) float32 texture-coordinate sets (glTF convention), may be empty
     tangents : (n, 4) float32, xyz unit, w = +1 or -1 (B = w * cross(N, T)), or None
+    colors : (n, 4) float32 linear RGBA vertex colours (glTF COLOR_0), or None
     material : index into the owning scene's materials, or None
     """
 
@@ -50,6 +51,7 @@ class Mesh:
     tangents: NDArray | None = None
     material: int | None = None
     name: str = ""
+    colors: NDArray | None = None
 
     def __post_init__(self) -> None:
         where = f"mesh {self.name!r}: " if self.name else "mesh: "
@@ -72,7 +74,9 @@ class Mesh:
         self.uvs = [_as(uv, np.float32, (2,), f"uvs[{i}]", where) for i, uv in enumerate(self.uvs)]
         if self.tangents is not None:
             self.tangents = _as(self.tangents, np.float32, (4,), "tangents", where)
-        for attr, arr in (("normals", self.normals), ("tangents", self.tangents),
+        if self.colors is not None:
+            self.colors = _as(self.colors, np.float32, (4,), "colors", where)
+        for attr, arr in (("normals", self.normals), ("tangents", self.tangents), ("colors", self.colors),
                           *((f"uvs[{i}]", uv) for i, uv in enumerate(self.uvs))):
             if arr is not None and len(arr) != n:
                 raise NormalkitError(f"{where}{attr}: {len(arr)} rows for {n} vertices")

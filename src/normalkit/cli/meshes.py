@@ -90,10 +90,23 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
                  "image": mt.normal_texture.image, "scale": mt.normal_texture.scale,
                  "texcoord": mt.normal_texture.texcoord, "uv_scale": list(mt.normal_texture.uv_scale),
                  "uv_offset": list(mt.normal_texture.offset), "uv_rotation": mt.normal_texture.rotation},
-             "base_color_texture": None if mt.base_color_texture is None else mt.base_color_texture.image}
+             "base_color_texture": None if mt.base_color_texture is None else mt.base_color_texture.image,
+             "base_color": list(mt.base_color), "metallic": mt.metallic, "roughness": mt.roughness,
+             "metallic_roughness_texture": _image_of(mt.metallic_roughness_texture),
+             "occlusion_texture": _image_of(mt.occlusion_texture), "emissive": list(mt.emissive),
+             "emissive_texture": _image_of(mt.emissive_texture), "emissive_strength": mt.emissive_strength,
+             "alpha_mode": mt.alpha_mode, "unsupported": list(mt.unsupported)}
             for mt in scene.materials]
     lo, hi = scene.bounds()
+    unsupported: dict = {}
+    if scene.document is not None:
+        from ..io.gltf import unsupported_features
+
+        unsupported = unsupported_features(scene.document)
+    lights = [{"name": lt.name, "type": lt.kind, "intensity": lt.intensity, "color": list(lt.color)}
+              for lt in scene.lights]
     info = {"file": str(args.mesh), "primitives": prims, "materials": mats, "images": len(scene.images),
+            "lights": lights, "unsupported_extensions": unsupported,
             "bounding_box": {"min": lo.tolist(), "max": hi.tolist()}}
     if args.json:
         dump_json(info, out)
@@ -104,11 +117,27 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
               f"material {p['material']}", file=out)
     for i, mt in enumerate(mats):
         nm = mt["normal_map"]
+        extras = [f"metallic {mt['metallic']:g}", f"roughness {mt['roughness']:g}"]
+        extras += [what for what, key in (("metallic-roughness map", "metallic_roughness_texture"),
+                                          ("occlusion map", "occlusion_texture"), ("emissive map", "emissive_texture"))
+                   if mt[key] is not None]
+        if any(mt["emissive"]) and mt["emissive_texture"] is None:
+            extras.append("emissive")
+        if mt["alpha_mode"] != "OPAQUE":
+            extras.append(f"alpha {mt['alpha_mode']}")
         print(f"  material {i} {mt['name']!r}: " + ("no normal map" if nm is None else
               f"normal map image {nm['image']} scale {nm['scale']} uv set {nm['texcoord']}") +
-              (", double-sided" if mt["double_sided"] else ""), file=out)
+              (", double-sided" if mt["double_sided"] else "") + ", " + ", ".join(extras), file=out)
+    for lt in lights:
+        print(f"  light {lt['name']!r}: {lt['type']}, intensity {lt['intensity']:g}", file=out)
+    for ext, where in unsupported.items():
+        print(f"  not supported (drawn without it): {ext}, used by {', '.join(where)}", file=out)
     print(f"  bounding box {np.round(lo, 4).tolist()} .. {np.round(hi, 4).tolist()}", file=out)
     return 0
+
+
+def _image_of(ref) -> int | None:
+    return None if ref is None else ref.image
 
 
 def _scene_mesh(path: str, what: str):

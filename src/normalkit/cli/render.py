@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import ipaddress
 from pathlib import Path
 from typing import IO
@@ -13,9 +14,8 @@ COLOUR_SUFFIXES = (".png", ".tga", ".tif", ".tiff")
 AOV_SUFFIXES = (".npy", ".exr")
 
 
-def _parse_light(text: str):
-    from ..render import Light
-
+def _parse_light(text: str) -> tuple[str, tuple[float, float, float], float | None]:
+    """--light: (kind, vector, intensity or None for the default of the lighting model)."""
     kind, _, rest = text.partition(":")
     parts = rest.split(":")
     usage = f"--light: expected dir:X,Y,Z or point:X,Y,Z[:INTENSITY] with finite numbers, got {text!r}"
@@ -23,14 +23,44 @@ def _parse_light(text: str):
         raise NormalkitError(usage)
     try:
         xyz = vector(parts[0], 3, "--light")
-        intensity = float(parts[1]) if len(parts) > 1 else 1.0
+        intensity = float(parts[1]) if len(parts) > 1 else None
     except (ValueError, NormalkitError):
         raise NormalkitError(usage) from None
-    if not (0 <= intensity < float("inf")):
+    if intensity is not None and not (0 <= intensity < float("inf")):
         raise NormalkitError(f"--light {text!r}: intensity must be a finite number >= 0")
     if kind == "dir" and not any(xyz):
         raise NormalkitError(f"--light {text!r}: a direction cannot be zero")
-    return Light(kind="directional" if kind == "dir" else "point", vector=xyz, intensity=intensity)
+    return ("directional" if kind == "dir" else "point", xyz, intensity)
+
+
+def _shading(text: str) -> str:
+    """--shading: the lighting model; the normal sources that it used to name moved to --normals."""
+    if text in ("normal-mapped", "flat", "vertex", "world-space"):
+        raise argparse.ArgumentTypeError(f"{text!r} is a normal source now: use --normals {text}")
+    if text not in ("pbr", "phong"):
+        raise argparse.ArgumentTypeError(f"expected pbr or phong, got {text!r}")
+    return text
+
+
+def _environment(text: str):
+    """--environment: studio (built in), none, or an equirectangular .hdr/.exr file (read and checked now)."""
+    if text in ("studio", "none"):
+        return None if text == "none" else "studio"
+    from ..environment import read_environment
+
+    return read_environment(text)
+
+
+def _unsupported_note(scene, name: str, err: IO[str]) -> None:
+    """Say once which of the file's features are not drawn (material extensions and others)."""
+    if scene.document is None:
+        return
+    from ..io.gltf import unsupported_features
+
+    found = unsupported_features(scene.document)
+    if found:
+        parts = [f"{ext} ({', '.join(where[:3])}{' ...' if len(where) > 3 else ''})" for ext, where in found.items()]
+        print(f"note: {name}: drawn without these unsupported glTF extensions: {'; '.join(parts)}", file=err)
 
 
 def _parse_camera(text: str):
@@ -153,6 +183,7 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
     size = _parse_size(args.size)  # every option is checked before the (slow) load and render
     camera = _parse_camera(args.camera) if args.camera else None
     lights = [_parse_light(t) for t in args.light] if args.light else None
+    environment = _environment(args.environment)
 
     walls = ("brick-wall", "brick-wall-geometry")  # a longer wall: the scene itself grows (see scenes.builtin)
     scene, cam = load_render_scene(args.scene, uv_scale=args.uv_scale, normal_map=bool(args.normal_map), log=err)
@@ -182,10 +213,23 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
         camera.ortho = args.ortho
     if args.fov is not None:
         camera.fov = args.fov
-    settings = RenderSettings(size=size, camera=camera, shading=args.shading, frame=args.frame,
-                              aov=args.aov, samples=args.samples)
+    gltf = Path(args.scene).suffix.lower() in (".gltf", ".glb")
+    shading = args.shading or ("pbr" if gltf else "phong")
+    settings = RenderSettings(size=size, camera=camera, shading=shading, normals=args.normals, frame=args.frame,
+                              aov=args.aov, samples=args.samples, environment=environment, exposure=args.exposure,
+                              tone_mapping=args.tone_mapping)
     if lights:
-        settings.lights = lights
+        from ..render import Light, default_lights
+
+        key = default_lights(shading)[0].intensity  # lux in the pbr path
+        settings.lights = [Light(kind=k, vector=v, intensity=i if i is not None else key if k == "directional"
+                                 else 1.0) for k, v, i in lights]
+    elif scene.lights:
+        print(f"note: {args.scene}: lit by its {len(scene.lights)} KHR_lights_punctual light(s)"
+              + (" (the first 8)" if len(scene.lights) > 8 else ""), file=err)
+    _unsupported_note(scene, args.scene, err)
+    if shading == "phong" and gltf:
+        print(f"note: {args.scene}: --shading phong ignores metalness, roughness and the environment", file=err)
     with about(args.scene):
         result = Renderer().render(scene, settings)
     if args.aov:
@@ -195,8 +239,8 @@ def cmd_render(args, out: IO[str], err: IO[str]) -> int:
         write_image(args.output, result.pixels, compression=6, overwrite=args.force)
     mapped = any(inst.mesh.uvs and inst.mesh.tangents is not None and inst.mesh.material is not None
                  and scene.materials[inst.mesh.material].normal_texture is not None for inst in scene.instances)
-    what = args.aov or (args.shading if args.shading != "normal-mapped" or mapped else
-                        "vertex normals: no mesh has a normal map")
+    what = args.aov or (f"{shading}, " + (args.normals if args.normals != "normal-mapped" or mapped else
+                                          "vertex normals: no mesh has a normal map"))
     print(f"wrote {args.output} ({size[0]}x{size[1]}, {what})", file=out)
     return 0
 
@@ -274,6 +318,7 @@ def cmd_compile(args, out: IO[str], err: IO[str]) -> int:
 def add_parsers(sub) -> None:
     r = sub.add_parser("render", help="render a mesh file or a built-in scene with per-pixel normals",
                        epilog="examples:\n  normalkit render rocks-sphere -o sphere.png --light dir:-0.6,0.7,0.6\n"
+                              "  normalkit render DamagedHelmet.glb -o helmet.png --exposure 0.5\n"
                               "  normalkit render brick-wall -o wall.png --uv-scale 3\n"
                               "  normalkit render model.glb -o n.npy --aov normal --ortho 1.2")
     r.add_argument("scene", metavar="SCENE", help="a .gltf/.glb/.obj/.ply file, or rocks-sphere, brick-wall, "
@@ -291,12 +336,23 @@ def add_parsers(sub) -> None:
     lens.add_argument("--ortho", type=number(lo=0, lo_open=True), metavar="HALF_HEIGHT",
                       help="orthographic: world units above and below the target")
     r.add_argument("--light", action="append", metavar="dir:X,Y,Z|point:X,Y,Z[:I]",
-                   help="a light (repeat for several); dir points toward the light (default: one from upper left)")
-    r.add_argument("--shading", choices=("normal-mapped", "flat", "vertex", "world-space"), default="normal-mapped",
-                   help="world-space uses the map as world normals: the lecture's wrong way")
+                   help="a light (repeat for several); dir points toward the light (default: the file's lights, else "
+                        "one from upper left). pbr units: lux for dir (default 2), candela for point (default 1)")
+    r.add_argument("--shading", type=_shading, metavar="{pbr,phong}",
+                   help="lighting: pbr (glTF metallic-roughness, the default for .gltf/.glb) or phong (the lecture's "
+                        "Blinn-Phong, the default for the built-in scenes and .obj/.ply)")
+    r.add_argument("--normals", choices=("normal-mapped", "flat", "vertex", "world-space"), default="normal-mapped",
+                   help="where the shading normal comes from; world-space uses the map as world normals: the "
+                        "lecture's wrong way")
+    r.add_argument("--environment", default="studio", metavar="studio|none|FILE",
+                   help="pbr: image-based light from the built-in studio, none, or an equirectangular .hdr/.exr")
+    r.add_argument("--exposure", type=number(lo=-30, hi=30), default=0.0, metavar="EV",
+                   help="multiply the light by 2^EV before tone mapping")
+    r.add_argument("--tone-mapping", choices=("neutral", "aces", "none"),
+                   help="neutral (Khronos PBR Neutral, the default for pbr), aces, or none (the default for phong)")
     r.add_argument("--frame", choices=("mikktspace", "orthonormal"), default="mikktspace",
                    help="how the pixel stage rebuilds T, B, N (docs/conventions.md)")
-    r.add_argument("--aov", choices=("normal", "tangent", "bitangent", "uv", "normal-map"),
+    r.add_argument("--aov", choices=("normal", "tangent", "bitangent", "uv", "normal-map", "diffuse", "specular"),
                    help="write this quantity as float32 instead of colour")
     r.add_argument("--samples", type=whole(lo=0, hi=16), default=4, metavar="N", help="MSAA samples (colour only)")
     r.add_argument("--force", action="store_true", help="replace an existing output file")

@@ -1,9 +1,11 @@
 """glTF 2.0 / GLB reading and writing with pygltflib.
 
 Reading decodes every accessor the way the spec says (byte stride, normalised integers, sparse
-substitution), places each primitive by its node's world matrix, and collects materials (base colour,
-normal texture with scale and texCoord, KHR_texture_transform, doubleSided) and images (embedded,
-data: URIs, or files beside the asset; a URI that leaves the asset's folder is refused).
+substitution), places each primitive by its node's world matrix, and collects metallic-roughness
+materials (every core texture with its texCoord and KHR_texture_transform, emission with
+KHR_materials_emissive_strength, alpha mode, doubleSided; other material extensions are listed as
+unsupported), KHR_lights_punctual lights placed by their nodes, and images (embedded, data: URIs, or
+files beside the asset; a URI that leaves the asset's folder is refused).
 
 Writing keeps the document that was read (nodes, materials, textures, animations...) and replaces
 the vertex data of every primitive with the scene's meshes, TANGENT included, then compacts the
@@ -25,7 +27,7 @@ from numpy.typing import NDArray
 
 from ..errors import NormalkitError
 from ..mesh import Mesh
-from ..scene import ImageData, Instance, Material, Scene, TextureRef
+from ..scene import ImageData, Instance, Light, Material, Scene, TextureRef
 from ._atomic import atomic_path
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
@@ -176,9 +178,17 @@ def _texture_ref(doc, info, *, scale: float = 1.0) -> TextureRef | None:
     return ref
 
 
+#: Material extensions drawn as the specification says; any other one a material uses is named as unsupported.
+SUPPORTED_MATERIAL_EXTENSIONS = ("KHR_materials_emissive_strength",)
+#: Document-level extensions normalkit reads (textures' KHR_texture_transform included).
+SUPPORTED_EXTENSIONS = ("KHR_lights_punctual", "KHR_texture_transform", "KHR_materials_emissive_strength")
+
+
 def _material(doc, m) -> Material:
     pbr = m.pbrMetallicRoughness
-    nt = m.normalTexture
+    nt, ot = m.normalTexture, m.occlusionTexture
+    exts = m.extensions or {}
+    strength = exts.get("KHR_materials_emissive_strength", {}) or {}
     return Material(
         name=m.name or "",
         base_color=tuple(pbr.baseColorFactor) if pbr and pbr.baseColorFactor else (1.0, 1.0, 1.0, 1.0),
@@ -186,8 +196,59 @@ def _material(doc, m) -> Material:
         normal_texture=_texture_ref(doc, nt, scale=nt.scale if nt is not None and nt.scale is not None else 1.0),
         metallic=float(pbr.metallicFactor if pbr and pbr.metallicFactor is not None else 1.0),
         roughness=float(pbr.roughnessFactor if pbr and pbr.roughnessFactor is not None else 1.0),
+        metallic_roughness_texture=_texture_ref(doc, pbr.metallicRoughnessTexture) if pbr else None,
+        occlusion_texture=_texture_ref(doc, ot, scale=ot.strength if ot is not None and ot.strength is not None
+                                       else 1.0),
+        emissive=tuple(float(c) for c in (m.emissiveFactor or (0.0, 0.0, 0.0))),  # type: ignore[arg-type]
+        emissive_texture=_texture_ref(doc, m.emissiveTexture),
+        emissive_strength=float(strength.get("emissiveStrength", 1.0)),
+        alpha_mode=m.alphaMode or "OPAQUE",
+        alpha_cutoff=float(m.alphaCutoff if m.alphaCutoff is not None else 0.5),
         double_sided=bool(m.doubleSided),
+        unsupported=tuple(sorted(k for k in exts if k not in SUPPORTED_MATERIAL_EXTENSIONS)),
     )
+
+
+def unsupported_features(doc) -> dict[str, list[str]]:
+    """Extensions a document uses that normalkit does not draw: {extension: [where, ...]}."""
+    found: dict[str, list[str]] = {}
+    for i, m in enumerate(doc.materials or []):
+        for k in sorted(m.extensions or {}):
+            if k not in SUPPORTED_MATERIAL_EXTENSIONS:
+                found.setdefault(k, []).append(f"material {i} {m.name!r}" if m.name else f"material {i}")
+    for k in doc.extensionsUsed or []:
+        if k not in SUPPORTED_EXTENSIONS and k not in found:
+            found[k] = ["the document"]
+    return found
+
+
+def _light(doc, index: int, world: NDArray, path: Path) -> Light:
+    """KHR_lights_punctual light ``index``, placed by its node's world matrix (it shines down the node's -Z)."""
+    lights = ((doc.extensions or {}).get("KHR_lights_punctual") or {}).get("lights") or []
+    if not isinstance(index, int) or not 0 <= index < len(lights):
+        raise NormalkitError(f"{path}: KHR_lights_punctual: light {index} does not exist")
+    d = lights[index]
+    kind = d.get("type")
+    if kind not in ("directional", "point", "spot"):
+        raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: type {kind!r} is not directional, point "
+                             "or spot")
+    axis = world[:3, :3] @ np.array([0.0, 0.0, -1.0])
+    norm = float(np.linalg.norm(axis))
+    if norm < 1e-12:
+        raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: its node is scaled to nothing")
+    axis /= norm
+    spot = d.get("spot") or {}
+    try:
+        return Light(kind=kind, vector=tuple(-axis) if kind == "directional" else tuple(world[:3, 3]),
+                     color=tuple(float(c) for c in d.get("color", (1.0, 1.0, 1.0))),  # type: ignore[arg-type]
+                     intensity=float(d.get("intensity", 1.0)), direction=tuple(axis),
+                     range=float(d["range"]) if d.get("range") is not None else None,
+                     inner_cone=float(spot.get("innerConeAngle", 0.0)),
+                     outer_cone=float(spot.get("outerConeAngle", np.pi / 4)), name=str(d.get("name", "")))
+    except (TypeError, ValueError) as exc:
+        raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: {exc}") from None
+    except NormalkitError as exc:
+        raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: {exc}") from None
 
 
 @contextlib.contextmanager
@@ -256,6 +317,12 @@ def _read_gltf(p: Path, r: _Reader) -> Scene:
                     break
                 uvs.append(r.accessor(acc, f"{what}.TEXCOORD_{k}"))
             normals = r.accessor(attrs.NORMAL, what + ".NORMAL") if attrs.NORMAL is not None else None
+            colors = None
+            if getattr(attrs, "COLOR_0", None) is not None:
+                c = r.accessor(attrs.COLOR_0, what + ".COLOR_0")
+                if c.shape[1] not in (3, 4):
+                    raise NormalkitError(f"{p}: {what}.COLOR_0: expected VEC3 or VEC4, got {c.shape[1]} components")
+                colors = c if c.shape[1] == 4 else np.concatenate([c, np.ones((len(c), 1), np.float32)], axis=1)
             if normals is not None and not (np.einsum("ij,ij->i", normals, normals) > 1e-12).all():
                 raise NormalkitError(f"{p}: {what}.NORMAL: holds zero-length normals; remove NORMAL to have "
                                      "them computed")
@@ -265,10 +332,11 @@ def _read_gltf(p: Path, r: _Reader) -> Scene:
                 meshes[key] = Mesh(
                     positions=pos, faces=faces.reshape(-1, 3).astype(np.int64), normals=normals, uvs=uvs,
                     tangents=r.accessor(attrs.TANGENT, what + ".TANGENT") if attrs.TANGENT is not None else None,
-                    material=prim.material, name=name)
+                    material=prim.material, name=name, colors=colors)
         return meshes[key]
 
     instances: list[Instance] = []
+    lights: list[Light] = []
 
     def visit(ni: int, parent: NDArray, depth: int) -> None:
         if depth > 64:
@@ -278,6 +346,9 @@ def _read_gltf(p: Path, r: _Reader) -> Scene:
         if node.mesh is not None:
             for pi in range(len(doc.meshes[node.mesh].primitives)):
                 instances.append(Instance(prim_mesh(node.mesh, pi), world, (node.mesh, pi)))
+        light = ((node.extensions or {}).get("KHR_lights_punctual") or {}).get("light")
+        if light is not None:
+            lights.append(_light(doc, light, world, p))
         for c in node.children or []:
             visit(c, world, depth + 1)
 
@@ -289,7 +360,7 @@ def _read_gltf(p: Path, r: _Reader) -> Scene:
     for ni in roots:
         visit(ni, np.eye(4), 0)
     return Scene(instances=instances, materials=[_material(doc, m) for m in doc.materials or []],
-                 images=[r.image(i) for i in range(len(doc.images or []))], document=doc, path=str(p))
+                 images=[r.image(i) for i in range(len(doc.images or []))], lights=lights, document=doc, path=str(p))
 
 
 # ---------------------------------------------------------------- writing
@@ -379,6 +450,8 @@ def write_gltf(path: str | os.PathLike, scene: Scene, *, overwrite: bool = False
                 attrs.TANGENT = blob.accessor(m.tangents, "VEC4", target=34962)
             for k, uv in enumerate(m.uvs):
                 setattr(attrs, f"TEXCOORD_{k}", blob.accessor(uv, "VEC2", target=34962))
+            if m.colors is not None:
+                attrs.COLOR_0 = blob.accessor(m.colors, "VEC4", target=34962)
             prim.attributes = attrs
             prim.targets = None  # morph targets are not carried through re-indexing
             prim.indices = blob.accessor(m.faces.reshape(-1).astype(np.uint32), "SCALAR", target=34963)
@@ -431,20 +504,9 @@ def _new_document(scene: Scene):
     doc = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0", generator="normalkit"))
     doc.scene = 0
     doc.scenes = [pygltflib.Scene(nodes=[])]
-    doc.materials = [pygltflib.Material(name=m.name or f"material{i}", doubleSided=m.double_sided,
-                                        pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                                            baseColorFactor=list(m.base_color), metallicFactor=m.metallic,
-                                            roughnessFactor=m.roughness))
-                     for i, m in enumerate(scene.materials)]
+    doc.materials = [_material_def(m, i) for i, m in enumerate(scene.materials)]
     doc.images = [pygltflib.Image(mimeType=im.mime_type, name=im.name or None) for im in scene.images]
     doc.textures = [pygltflib.Texture(source=i) for i in range(len(scene.images))]
-    for i, mat in enumerate(scene.materials):
-        if mat.normal_texture is not None:
-            doc.materials[i].normalTexture = pygltflib.NormalMaterialTexture(
-                index=mat.normal_texture.image, texCoord=mat.normal_texture.texcoord, scale=mat.normal_texture.scale)
-        if mat.base_color_texture is not None:
-            doc.materials[i].pbrMetallicRoughness.baseColorTexture = pygltflib.TextureInfo(
-                index=mat.base_color_texture.image, texCoord=mat.base_color_texture.texcoord)
     doc.meshes = []
     doc.nodes = []
     for k, inst in enumerate(scene.instances):
@@ -454,4 +516,75 @@ def _new_document(scene: Scene):
         world = None if np.allclose(inst.world, np.eye(4)) else np.asarray(inst.world, float).T.reshape(-1).tolist()
         doc.nodes.append(pygltflib.Node(mesh=k, matrix=world, name=inst.mesh.name or None))
         doc.scenes[0].nodes.append(k)
+    if scene.lights:
+        doc.extensionsUsed = [*(doc.extensionsUsed or []), "KHR_lights_punctual"]
+        doc.extensions = {"KHR_lights_punctual": {"lights": [_light_def(lt) for lt in scene.lights]}}
+        for i, lt in enumerate(scene.lights):
+            doc.nodes.append(pygltflib.Node(name=lt.name or f"light{i}", matrix=light_matrix(lt),
+                                            extensions={"KHR_lights_punctual": {"light": i}}))
+            doc.scenes[0].nodes.append(len(doc.nodes) - 1)
+    if any(m.emissive_strength != 1.0 for m in scene.materials):
+        doc.extensionsUsed = [*(doc.extensionsUsed or []), "KHR_materials_emissive_strength"]
     return doc
+
+
+def _texture_info(ref: TextureRef | None, kind: str = "base"):
+    import pygltflib
+
+    if ref is None:
+        return None
+    cls = {"normal": pygltflib.NormalMaterialTexture, "occlusion": pygltflib.OcclusionTextureInfo}.get(
+        kind, pygltflib.TextureInfo)
+    info = cls(index=ref.image, texCoord=ref.texcoord or None)
+    if kind == "normal":
+        info.scale = ref.scale
+    elif kind == "occlusion":
+        info.strength = ref.scale
+    if ref.offset != (0.0, 0.0) or ref.rotation != 0.0 or tuple(ref.uv_scale) != (1.0, 1.0):
+        info.extensions = {"KHR_texture_transform": {"offset": list(ref.offset), "rotation": ref.rotation,
+                                                     "scale": list(ref.uv_scale)}}
+    return info
+
+
+def _material_def(m: Material, i: int):
+    """The glTF material for a :class:`Material` (the inverse of ``_material``)."""
+    import pygltflib
+
+    out = pygltflib.Material(
+        name=m.name or f"material{i}", doubleSided=m.double_sided, alphaMode=m.alpha_mode,
+        alphaCutoff=m.alpha_cutoff if m.alpha_mode == "MASK" else None, emissiveFactor=list(m.emissive),
+        pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+            baseColorFactor=list(m.base_color), metallicFactor=m.metallic, roughnessFactor=m.roughness,
+            baseColorTexture=_texture_info(m.base_color_texture),
+            metallicRoughnessTexture=_texture_info(m.metallic_roughness_texture)),
+        normalTexture=_texture_info(m.normal_texture, "normal"),
+        occlusionTexture=_texture_info(m.occlusion_texture, "occlusion"),
+        emissiveTexture=_texture_info(m.emissive_texture))
+    if m.emissive_strength != 1.0:
+        out.extensions = {"KHR_materials_emissive_strength": {"emissiveStrength": m.emissive_strength}}
+    return out
+
+
+def _light_def(lt: Light) -> dict:
+    d: dict = {"type": lt.kind, "color": list(lt.color), "intensity": lt.intensity}
+    if lt.name:
+        d["name"] = lt.name
+    if lt.range is not None and lt.kind != "directional":
+        d["range"] = lt.range
+    if lt.kind == "spot":
+        d["spot"] = {"innerConeAngle": lt.inner_cone, "outerConeAngle": lt.outer_cone}
+    return d
+
+
+def light_matrix(lt: Light) -> list[float]:
+    """A node matrix whose -Z is the light's direction, at the light's position (column-major)."""
+    axis = -np.asarray(lt.vector, float) if lt.kind == "directional" else np.asarray(lt.direction, float)
+    z = -axis / np.linalg.norm(axis)
+    up = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    x = np.cross(up, z)
+    x /= np.linalg.norm(x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(z, x), z
+    if lt.kind != "directional":
+        m[:3, 3] = lt.vector
+    return m.T.reshape(-1).tolist()

@@ -8,7 +8,8 @@ pixel stage unpacks the map, rebuilds the frame and lights with the same equatio
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import functools
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,38 +18,44 @@ from numpy.typing import NDArray
 from ..errors import NormalkitError
 from ..frame import FRAMES
 from ..mesh import Mesh
-from ..scene import ImageData, Material, Scene
+from ..scene import ALPHA_MODES, ImageData, Light, Material, Scene
 from .camera import Camera, frame_bounds
 from .programs import ProgramCache
 
-SHADINGS = ("normal-mapped", "flat", "vertex", "world-space")
-AOVS = ("normal", "tangent", "bitangent", "uv", "normal-map", "interp-normal", "interp-tangent")
+SHADINGS = ("phong", "pbr")  #: lighting models: the lecture's Blinn-Phong, glTF's metallic-roughness
+NORMALS = ("normal-mapped", "flat", "vertex", "world-space")  #: where the shading normal comes from
+AOVS = ("normal", "tangent", "bitangent", "uv", "normal-map", "interp-normal", "interp-tangent", "diffuse",
+        "specular")
+TONE_MAPPINGS = ("neutral", "aces", "none")
+OUTPUTS = ("srgb8", "linear")
+#: The PBR path's default key light, lux: with the studio environment a white Lambertian surface stays
+#: below 1 after the neutral tone mapping (tested), as the lecture's default light does in its path.
+PBR_KEY_LUX = 2.0
 _GL_SRGB8_ALPHA8 = 0x8C43
+_SAMPLERS = {"u_normal_map": 0, "u_base_color_map": 1, "u_metallic_roughness_map": 2, "u_occlusion_map": 3,
+             "u_emissive_map": 4, "u_env_specular": 5, "u_brdf_lut": 6}
 
 
-@dataclass
-class Light:
-    """A directional light (``vector`` points toward the light) or a point light (``vector`` is its position)."""
-
-    kind: str = "directional"
-    vector: tuple[float, float, float] = (-0.5, 0.6, 0.8)
-    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    intensity: float = 1.0
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("directional", "point"):
-            raise NormalkitError(f"light: kind must be 'directional' or 'point', got {self.kind!r}")
+def default_lights(shading: str) -> list[Light]:
+    """The light a scene without its own gets: one from the upper left (lux in the PBR path)."""
+    return [Light(intensity=PBR_KEY_LUX if shading == "pbr" else 1.0)]
 
 
 @dataclass
 class RenderSettings:
     size: tuple[int, int] = (960, 540)  #: (width, height) in pixels
     camera: Camera | None = None  #: None frames the scene's bounds
-    lights: list[Light] = field(default_factory=lambda: [Light()])
-    ambient: float = 0.05
-    specular: float = 0.25
-    shininess: float = 48.0
-    shading: str = "normal-mapped"
+    lights: list[Light] | None = None  #: None: the scene's own (glTF's KHR_lights_punctual), else default_lights
+    shading: str = "phong"  #: "phong" (the lecture's) or "pbr" (glTF metallic-roughness)
+    normals: str = "normal-mapped"  #: or flat, vertex, world-space (the lecture's wrong way)
+    ambient: float = 0.05  #: phong
+    specular: float = 0.25  #: phong
+    shininess: float = 48.0  #: phong
+    environment: Any = "studio"  #: pbr: "studio", None, an (H, 2H, 3) radiance array or a Prefiltered
+    environment_intensity: float = 1.0
+    exposure: float = 0.0  #: EV: colour x 2^exposure before tone mapping
+    tone_mapping: str | None = None  #: neutral, aces, none; None: neutral for pbr, none for phong
+    output: str = "srgb8"  #: "linear": float32 radiance x 2^exposure, no tone mapping, no sRGB
     frame: str = "mikktspace"
     aov: str | None = None  #: None renders colour; else one of AOVS (float32, 1 sample)
     samples: int = 4  #: MSAA samples for colour
@@ -62,20 +69,37 @@ class RenderSettings:
         if not (1 <= w <= 16384 and 1 <= h <= 16384):
             raise NormalkitError(f"size: expected width and height in 1..16384, got {w}x{h}")
         if self.shading not in SHADINGS:
-            raise NormalkitError(f"shading: expected one of {', '.join(SHADINGS)}, got {self.shading!r}")
+            hint = f" ({self.shading!r} is a normals choice now: normals={self.shading!r})" \
+                if self.shading in NORMALS else ""
+            raise NormalkitError(f"shading: expected one of {', '.join(SHADINGS)}, got {self.shading!r}{hint}")
+        if self.normals not in NORMALS:
+            raise NormalkitError(f"normals: expected one of {', '.join(NORMALS)}, got {self.normals!r}")
         if self.frame not in FRAMES:
             raise NormalkitError(f"frame: expected one of {', '.join(FRAMES)}, got {self.frame!r}")
         if self.aov is not None and self.aov not in AOVS:
             raise NormalkitError(f"aov: expected one of {', '.join(AOVS)}, got {self.aov!r}")
-        if len(self.lights) > 8:
+        if self.tone_mapping is not None and self.tone_mapping not in TONE_MAPPINGS:
+            raise NormalkitError(f"tone_mapping: expected one of {', '.join(TONE_MAPPINGS)}, got "
+                                 f"{self.tone_mapping!r}")
+        if self.output not in OUTPUTS:
+            raise NormalkitError(f"output: expected one of {', '.join(OUTPUTS)}, got {self.output!r}")
+        if self.lights is not None and len(self.lights) > 8:
             raise NormalkitError(f"lights: at most 8, got {len(self.lights)}")
         if self.samples < 1:
             raise NormalkitError(f"samples: expected >= 1, got {self.samples}")
+        if not (np.isfinite(self.exposure) and -30 <= self.exposure <= 30):
+            raise NormalkitError(f"exposure: expected an EV in -30..30, got {self.exposure}")
+        if not (np.isfinite(self.environment_intensity) and self.environment_intensity >= 0):
+            raise NormalkitError(f"environment_intensity: expected a finite number >= 0, got "
+                                 f"{self.environment_intensity}")
+
+    def tone(self) -> str:
+        return self.tone_mapping or ("neutral" if self.shading == "pbr" else "none")
 
 
 @dataclass
 class RenderResult:
-    pixels: NDArray  #: (H, W, 4) uint8 sRGB colour, or float32 AOV; row 0 at the top
+    pixels: NDArray  #: (H, W, 4) uint8 sRGB colour, float32 linear colour (output="linear"), or float32 AOV
     mask: NDArray  #: (H, W) bool: where something was drawn
 
 
@@ -105,6 +129,9 @@ class Renderer:
         self._buffers: dict[int, Any] = {}  # id(mesh) -> (mesh, vertex buffer, index buffer): one upload per mesh
         self._vaos: dict[tuple[int, int], Any] = {}  # (id(mesh), id(program)) -> vertex array over those buffers
         self._textures: dict[tuple[int, str], Any] = {}  # (id(image), kind) -> (image, texture)
+        self._targets: dict[tuple, Any] = {}  # (size, samples, dtype) -> framebuffers, kept between frames
+        self._environments: dict[int, Any] = {}  # id(source) -> (source, Prefiltered, texture)
+        self._lut = None
 
     @property
     def info(self) -> str:
@@ -138,22 +165,25 @@ class Renderer:
                 raise NormalkitError(f"mesh {mesh.name!r}: the renderer needs normals")
             n = len(mesh.positions)
             uv = mesh.uvs[0] if mesh.uvs else np.zeros((n, 2), np.float32)
+            uv1 = mesh.uvs[1] if len(mesh.uvs) > 1 else uv
             no_tangents = np.tile(np.array([1, 0, 0, 1], np.float32), (n, 1))
             tangent = mesh.tangents if mesh.tangents is not None else no_tangents
-            data = np.concatenate([mesh.positions, mesh.normals, uv, tangent], axis=1).astype("f4")
+            color = mesh.colors if mesh.colors is not None else np.ones((n, 4), np.float32)
+            data = np.concatenate([mesh.positions, mesh.normals, uv, tangent, uv1, color], axis=1).astype("f4")
             entry = (mesh, self.ctx.buffer(data.tobytes()), self.ctx.buffer(mesh.faces.astype("u4").tobytes()))
             self._buffers[id(mesh)] = entry
         key = (id(mesh), id(program))  # programs live in the ProgramCache for the context's life
         if key not in self._vaos:
-            names = ("a_position", "a_normal", "a_uv", "a_tangent")
+            names = ("a_position", "a_normal", "a_uv", "a_tangent", "a_uv1", "a_color")
             present = [name for name in names if name in program]
             fmt = " ".join(f if name in present else f"{f[0]}x4"  # skip attributes the program does not read
-                           for name, f in zip(names, ("3f", "3f", "2f", "4f"), strict=True))
+                           for name, f in zip(names, ("3f", "3f", "2f", "4f", "2f", "4f"), strict=True))
             self._vaos[key] = self.ctx.vertex_array(program, [(entry[1], fmt, *present)], index_buffer=entry[2],
                                                     index_element_size=4)
         return self._vaos[key]
 
     def _texture(self, scene: Scene, index: int, kind: str):
+        """Image ``index`` as a texture of ``kind``: base / emissive (sRGB colour), normal, data (linear)."""
         im: ImageData = scene.images[index]
         key = (id(im), kind)
         if key in self._textures and self._textures[key][0] is not im:  # an id reused by a new image
@@ -165,12 +195,13 @@ class Renderer:
                 from ..io import decode_image_bytes
 
                 a = decode_image_bytes(im.data, what=f"image {index} ({im.name or im.mime_type})")
-            self._textures[key] = (im, self._upload(a, srgb=(kind == "base")))
+            self._textures[key] = (im, self._upload(a, srgb=kind in ("base", "emissive"), normal=kind == "normal"))
         return self._textures[key][1]
 
-    def _upload(self, a: NDArray, *, srgb: bool):
+    def _upload(self, a: NDArray, *, srgb: bool, normal: bool = False):
         """A mipmapped RGBA texture. Colour is 8-bit sRGB (the GPU linearises when sampling); data (normal
-        maps) keeps its own depth: UNORM8 / UNORM16 sample exactly c / max, float is uploaded as is."""
+        maps, metallic-roughness, occlusion) keeps its own depth: UNORM8 / UNORM16 sample exactly c / max,
+        float is uploaded as is. A two-channel normal map gets its z rebuilt."""
         import moderngl
 
         a = np.asarray(a)
@@ -182,16 +213,19 @@ class Renderer:
                 np.clip(a / (65535.0 if a.dtype == np.uint16 else 1.0), 0, 1) * 255).astype(np.uint8)
             rgba = np.empty((h, w, 4), np.uint8)
             rgba[..., :3] = src[..., :3] if c >= 3 else src[..., :1]
-            rgba[..., 3] = src[..., 3] if c == 4 else 255
+            rgba[..., 3] = src[..., 3] if c == 4 else src[..., 1] if c == 2 else 255  # grey + alpha keeps it
             tex = self.ctx.texture((w, h), 4, rgba.tobytes(), internal_format=_GL_SRGB8_ALPHA8)
         else:
             dtype, top = {np.dtype(np.uint8): ("f1", 255), np.dtype(np.uint16): ("nu2", 65535)}.get(
                 a.dtype, ("f4", 1.0))
             store = np.uint8 if dtype == "f1" else np.uint16 if dtype == "nu2" else np.float32
             rgba = np.zeros((h, w, 4), store)
-            rgba[..., : min(c, 3)] = a[..., : min(c, 3)]
+            if c == 1:  # grey data (occlusion): every channel
+                rgba[..., :3] = a[..., :1]
+            else:
+                rgba[..., : min(c, 3)] = a[..., : min(c, 3)]
             rgba[..., 3] = top
-            if c == 2:  # two-channel map: rebuild z
+            if c == 2 and normal:  # two-channel map: rebuild z
                 xy = rgba[..., :2].astype(np.float64) / top * 2 - 1
                 z = (np.sqrt(np.clip(1 - (xy**2).sum(-1), 0, 1)) + 1) / 2 * top
                 rgba[..., 2] = np.round(z) if store != np.float32 else z
@@ -201,8 +235,73 @@ class Renderer:
         tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
         return tex
 
+    def _environment(self, source):
+        """(Prefiltered, specular texture) of an environment setting, prepared once per source object."""
+        import moderngl
+
+        from ..environment import Prefiltered, prefilter, studio_environment
+
+        if isinstance(source, str):
+            if source != "studio":
+                raise NormalkitError(f"environment: expected 'studio', None, an array or a Prefiltered, got "
+                                     f"{source!r}")
+            source = _studio()
+        entry = self._environments.get(id(source))
+        if entry is not None and entry[0] is source:
+            return entry[1], entry[2]
+        pre = source if isinstance(source, Prefiltered) else prefilter(
+            studio_environment() if source is None else np.asarray(source))
+        h, w, _ = pre.levels[0].shape
+        tex = self.ctx.texture((w, h), 3, pre.levels[0].astype("f4").tobytes(), dtype="f4")
+        tex.build_mipmaps(0, len(pre.levels) - 1)
+        for k, level in enumerate(pre.levels[1:], start=1):
+            tex.write(np.ascontiguousarray(level, "f4").tobytes(), level=k)
+        tex.repeat_x, tex.repeat_y = True, False
+        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        for old in [k for k, e in self._environments.items() if e[0] is not source]:  # keep one
+            self._environments.pop(old)[2].release()
+        self._environments[id(source)] = (source, pre, tex)
+        return pre, tex
+
+    def _brdf_lut(self):
+        import moderngl
+
+        from ..pbr import brdf_lut
+
+        if self._lut is None:
+            lut = brdf_lut()
+            self._lut = self.ctx.texture(lut.shape[1::-1], 2, np.ascontiguousarray(lut).tobytes(), dtype="f4")
+            self._lut.repeat_x = self._lut.repeat_y = False
+            self._lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        return self._lut
+
+    def _target(self, w: int, h: int, samples: int, dtype: str):
+        """Framebuffers for one frame size, kept for the next frame of that size: (draw fbo, resolve fbo)."""
+        key = (w, h, samples, dtype)
+        if key not in self._targets:
+            for fbo, resolved, parts in self._targets.values():
+                for obj in (fbo, resolved, *parts):
+                    if obj is not None:
+                        obj.release()
+            self._targets.clear()
+            if samples == 1:
+                color = self.ctx.renderbuffer((w, h), 4, dtype=dtype)
+                depth = self.ctx.depth_renderbuffer((w, h))
+                self._targets[key] = (self.ctx.framebuffer([color], depth), None, (color, depth))
+            else:
+                color = self.ctx.renderbuffer((w, h), 4, samples=samples, dtype=dtype)
+                depth = self.ctx.depth_renderbuffer((w, h), samples=samples)
+                single = self.ctx.renderbuffer((w, h), 4, dtype=dtype)
+                self._targets[key] = (self.ctx.framebuffer([color], depth), self.ctx.framebuffer([single]),
+                                      (color, depth, single))
+        return self._targets[key][:2]
+
     # ------------------------------------------------------------ drawing
     def render(self, scene: Scene, settings: RenderSettings | None = None) -> RenderResult:
+        with self.ctx:  # this renderer's context current (another Renderer in this thread may have taken over)
+            return self._render(scene, settings)
+
+    def _render(self, scene: Scene, settings: RenderSettings | None) -> RenderResult:
         import moderngl
 
         s = settings or RenderSettings()
@@ -213,103 +312,152 @@ class Renderer:
         w, h = s.size
         camera = s.camera or frame_bounds(*scene.bounds(), azimuth=0.0, elevation=15.0)
         view, proj = camera.matrices(w / h)
-        aov = s.aov is not None
-        samples = 1 if aov else min(s.samples, self.ctx.max_samples or 1)
-        if aov:
-            color = self.ctx.texture((w, h), 4, dtype="f4")
-            depth = self.ctx.depth_renderbuffer((w, h))
-            fbo = self.ctx.framebuffer([color], depth)
-        else:
-            color = self.ctx.renderbuffer((w, h), 4, samples=samples)
-            depth = self.ctx.depth_renderbuffer((w, h), samples=samples)
-            fbo = self.ctx.framebuffer([color], depth)
-        try:
-            fbo.use()
-            bg = (0.0, 0.0, 0.0, 0.0) if aov else (*s.background, 0.0)
-            fbo.clear(*bg, depth=1.0)
-            self.ctx.enable(moderngl.DEPTH_TEST)
-            for inst in scene.instances:
-                self._draw(scene, inst, s, view, proj, camera)
-            self.ctx.disable(moderngl.CULL_FACE)
-            if aov:
-                raw = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1].copy()
-                return RenderResult(raw, raw[..., 3] != 0)
-            resolved = self.ctx.framebuffer([self.ctx.renderbuffer((w, h), 4)])
-            try:
-                self.ctx.copy_framebuffer(resolved, fbo)
-                raw8 = np.frombuffer(resolved.read(components=4), np.uint8).reshape(h, w, 4)[::-1].copy()
-            finally:
-                for att in resolved.color_attachments:
-                    att.release()
-                resolved.release()
-            return RenderResult(raw8, raw8[..., 3] > 0)
-        finally:
-            fbo.release()
-            color.release()
-            depth.release()
+        floats = s.aov is not None or s.output == "linear"
+        samples = 1 if s.aov is not None else max(1, min(s.samples, self.ctx.max_samples or 1))
+        fbo, resolved = self._target(w, h, samples, "f4" if floats else "f1")
+        lights = s.lights if s.lights is not None else (scene.lights[:8] or default_lights(s.shading))
+        env = None
+        if s.shading == "pbr" and s.environment is not None and s.aov not in AOVS[:7]:
+            env = self._environment(s.environment)
+        fbo.use()
+        bg: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0) if s.aov is not None else (*s.background, 0.0)
+        if s.output == "linear" and s.aov is None:
+            from ..shading import srgb_to_linear
 
-    def _draw(self, scene: Scene, inst, s: RenderSettings, view: NDArray, proj: NDArray, camera: Camera) -> None:
+            bg = (*(float(c) for c in srgb_to_linear(np.asarray(s.background))), 0.0)
+        fbo.clear(*bg, depth=1.0)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        for inst, blend in self._draw_order(scene, view, s):
+            if blend:
+                self.ctx.enable(moderngl.BLEND)
+                self.ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE,
+                                       moderngl.ONE_MINUS_SRC_ALPHA)
+                fbo.depth_mask = False
+            self._draw(scene, inst, s, view, proj, camera, lights, env, blend)
+        fbo.depth_mask = True
+        self.ctx.disable(moderngl.BLEND)
+        self.ctx.disable(moderngl.CULL_FACE)
+        source = fbo
+        if resolved is not None:
+            self.ctx.copy_framebuffer(resolved, fbo)
+            source = resolved
+        if floats:
+            raw = np.frombuffer(source.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1].copy()
+            return RenderResult(raw, raw[..., 3] != 0)
+        raw8 = np.frombuffer(source.read(components=4), np.uint8).reshape(h, w, 4)[::-1].copy()
+        return RenderResult(raw8, raw8[..., 3] > 0)
+
+    def _draw_order(self, scene: Scene, view: NDArray, s: RenderSettings) -> list[tuple[Any, bool]]:
+        """Opaque and masked instances first, then blended ones from far to near (by their boxes' centres)."""
+        solid: list[tuple[Any, bool]] = []
+        blended: list[tuple[float, int, Any]] = []
+        for inst in scene.instances:
+            mat = self._material(scene, inst.mesh)
+            if mat.alpha_mode == "BLEND" and s.aov is None:
+                lo, hi = inst.mesh.bounds()
+                centre = inst.world @ np.array([*((lo + hi) / 2), 1.0])
+                blended.append(((view @ centre)[2], len(blended), inst))  # camera looks down -Z: far is low
+            else:
+                solid.append((inst, False))
+        return solid + [(inst, True) for _, _, inst in sorted(blended, key=lambda t: (t[0], t[1]))]
+
+    @staticmethod
+    def _material(scene: Scene, mesh: Mesh) -> Material:
+        if mesh.material is not None and 0 <= mesh.material < len(scene.materials):
+            return scene.materials[mesh.material]
+        return Material()
+
+    def _draw(self, scene: Scene, inst, s: RenderSettings, view: NDArray, proj: NDArray, camera: Camera,
+              lights: list[Light], env, blend: bool) -> None:
         import moderngl
 
         mesh = inst.mesh
-        mat = scene.materials[mesh.material] if mesh.material is not None and mesh.material < len(scene.materials) \
-            else Material()
+        mat = self._material(scene, mesh)
+        if mat.alpha_mode not in ALPHA_MODES:
+            raise NormalkitError(f"material {mat.name!r}: alpha mode {mat.alpha_mode!r} is not one of "
+                                 f"{', '.join(ALPHA_MODES)}")
+        colour = s.aov is None or s.aov in ("diffuse", "specular")
+        textures: list[tuple[str, Any, str]] = []  # (uniform prefix, TextureRef, kind)
         defines = []
-        has_map = mat.normal_texture is not None and (s.shading in ("normal-mapped", "world-space")
-                                                      or s.aov == "normal-map")
-        if has_map:
+        if mat.normal_texture is not None and (s.normals in ("normal-mapped", "world-space")
+                                               or s.aov == "normal-map"):
             defines.append("HAS_NORMAL_MAP")
-        if mat.base_color_texture is not None and s.aov is None:
-            defines.append("HAS_BASE_COLOR_MAP")
+            textures.append(("u_normal", mat.normal_texture, "normal"))
+        if colour or mat.alpha_mode == "MASK":
+            for prefix, ref, kind, define in (
+                    ("u_base_color", mat.base_color_texture, "base", "HAS_BASE_COLOR_MAP"),
+                    ("u_metallic_roughness", mat.metallic_roughness_texture, "data", "HAS_METALLIC_ROUGHNESS_MAP"),
+                    ("u_occlusion", mat.occlusion_texture, "data", "HAS_OCCLUSION_MAP"),
+                    ("u_emissive", mat.emissive_texture, "emissive", "HAS_EMISSIVE_MAP")):
+                if ref is None or (kind != "base" and not colour):
+                    continue
+                if prefix == "u_metallic_roughness" and s.shading != "pbr":
+                    continue
+                defines.append(define)
+                textures.append((prefix, ref, kind))
+            if mesh.colors is not None:
+                defines.append("HAS_VERTEX_COLOR")
+        if mat.alpha_mode == "MASK":
+            defines.append("ALPHA_MASK")
+        if blend:
+            defines.append("ALPHA_BLEND")
         if s.frame == "orthonormal":
             defines.append("FRAME_ORTHONORMAL")
         if mat.double_sided:
             defines.append("DOUBLE_SIDED")
-        if s.shading != "normal-mapped":
-            defines.append("SHADING_" + s.shading.upper().replace("-", "_"))
+        if s.normals != "normal-mapped":
+            defines.append("NORMALS_" + s.normals.upper().replace("-", "_"))
         if s.aov is not None:
             defines.append("AOV_" + s.aov.upper().replace("-", "_"))
+        if colour and s.shading == "pbr":
+            defines.append("LIGHTING_PBR")
+            if env is not None:
+                defines.append("HAS_ENVIRONMENT")
+        if s.aov is None and s.output == "linear":
+            defines.append("OUTPUT_LINEAR")
+        elif s.tone() != "none":
+            defines.append("TONEMAP_" + s.tone().upper())
         prog = self.programs.get("mesh.vert", "mesh.frag", tuple(defines))
         world = np.asarray(inst.world, float)
         m3 = world[:3, :3]
         det = float(np.linalg.det(m3))
         if abs(det) < 1e-30:
             return  # a node scaled to nothing draws nothing
-        uniforms = {
+        uniforms: dict[str, Any] = {
             "u_world": world, "u_world_inverse_transpose": np.linalg.inv(m3).T, "u_view_projection": proj @ view,
             "u_det_sign": 1.0 if det > 0 else -1.0, "u_eye": np.asarray(camera.eye, float),
             "u_base_color": np.asarray(mat.base_color, float), "u_normal_y_sign": -1.0 if s.normal_map_y == "directx"
             else 1.0, "u_handedness_use": 0.0 if s.ignore_handedness else 1.0,
             "u_ambient": np.full(3, s.ambient), "u_specular": s.specular, "u_shininess": s.shininess,
-            "u_light_count": len(s.lights),
+            "u_metallic": float(mat.metallic), "u_roughness": float(mat.roughness),
+            "u_emissive": np.asarray(mat.emissive, float) * mat.emissive_strength,
+            "u_alpha_cutoff": float(mat.alpha_cutoff), "u_exposure": 2.0 ** s.exposure,
+            "u_light_count": len(lights),
         }
-        if has_map:
-            assert mat.normal_texture is not None
-            tex = self._texture(scene, mat.normal_texture.image, "normal")
+        for prefix, ref, kind in textures:
+            tex = self._texture(scene, ref.image, kind)
             tex.anisotropy = s.anisotropy
-            tex.use(location=0)
-            uniforms.update(u_normal_map=0, u_normal_scale=mat.normal_texture.scale,
-                            u_normal_uv=mat.normal_texture.uv_matrix())
-        if "HAS_BASE_COLOR_MAP" in defines:
-            assert mat.base_color_texture is not None
-            tex = self._texture(scene, mat.base_color_texture.image, "base")
-            tex.anisotropy = s.anisotropy
-            tex.use(location=1)
-            uniforms.update(u_base_color_map=1, u_base_color_uv=mat.base_color_texture.uv_matrix())
-        pos = np.zeros((8, 4))
-        col = np.zeros((8, 3))
-        for i, light in enumerate(s.lights):
-            pos[i, :3] = light.vector
-            pos[i, 3] = 1.0 if light.kind == "point" else 0.0
-            col[i] = np.asarray(light.color, float) * light.intensity
-        uniforms.update(u_light_position=pos, u_light_color=col)
+            tex.use(location=_SAMPLERS[prefix + "_map"])
+            uniforms[prefix + "_map"] = _SAMPLERS[prefix + "_map"]
+            uniforms[prefix + "_uv"] = ref.uv_matrix()
+            uniforms[prefix + "_set"] = 1 if ref.texcoord == 1 and len(mesh.uvs) > 1 else 0
+        uniforms["u_normal_scale"] = mat.normal_texture.scale if mat.normal_texture is not None else 1.0
+        uniforms["u_occlusion_strength"] = mat.occlusion_texture.scale if mat.occlusion_texture is not None else 1.0
+        if "HAS_ENVIRONMENT" in defines:
+            pre, env_tex = env
+            env_tex.use(location=_SAMPLERS["u_env_specular"])
+            self._brdf_lut().use(location=_SAMPLERS["u_brdf_lut"])
+            uniforms.update(u_env_specular=_SAMPLERS["u_env_specular"], u_brdf_lut=_SAMPLERS["u_brdf_lut"],
+                            u_env_sh=pre.sh, u_env_max_lod=float(len(pre.levels) - 1),
+                            u_env_intensity=float(s.environment_intensity))
+        uniforms.update(_light_uniforms(lights))
         for name, value in uniforms.items():
             if name not in prog:
                 continue
             a = np.asarray(value)
-            if isinstance(value, int | np.integer) or name in ("u_normal_map", "u_base_color_map", "u_light_count"):
+            if isinstance(value, int | np.integer) or name == "u_light_count":
                 prog[name].value = int(value)
-            elif a.ndim == 2 and a.shape[0] == a.shape[1]:
+            elif a.ndim == 2 and a.shape[0] == a.shape[1] and a.shape[0] in (3, 4):
                 prog[name].write(a.T.astype("f4").tobytes())  # GLSL matrices are column-major
             else:
                 prog[name].write(a.astype("f4").tobytes())
@@ -322,4 +470,41 @@ class Renderer:
 
     def release(self) -> None:
         self._forget(None)
+        for fbo, resolved, parts in self._targets.values():
+            for obj in (fbo, resolved, *parts):
+                if obj is not None:
+                    obj.release()
+        self._targets.clear()
+        for _, _, tex in self._environments.values():
+            tex.release()
+        self._environments.clear()
+        if self._lut is not None:
+            self._lut.release()
         self.ctx.release()
+
+
+def _light_uniforms(lights: list[Light]) -> dict[str, NDArray]:
+    """The lights as lights.glsl reads them (8 slots)."""
+    pos, direction, params, col = np.zeros((8, 4)), np.zeros((8, 3)), np.zeros((8, 4)), np.zeros((8, 3))
+    for i, light in enumerate(lights):
+        pos[i, :3] = light.vector
+        pos[i, 3] = {"directional": 0.0, "point": 1.0, "spot": 2.0}[light.kind]
+        d = np.asarray(light.direction, float)
+        direction[i] = d / max(float(np.linalg.norm(d)), 1e-30)
+        if light.range is not None:
+            params[i, 0] = 1.0 / light.range
+        if light.kind == "spot":  # KHR_lights_punctual: saturate(cd * scale + offset)^2
+            cos_outer, cos_inner = np.cos(light.outer_cone), np.cos(light.inner_cone)
+            scale = 1.0 / max(1e-3, cos_inner - cos_outer)
+            params[i, 1], params[i, 2] = scale, -cos_outer * scale
+        col[i] = np.asarray(light.color, float) * light.intensity
+    return {"u_light_position": pos, "u_light_direction": direction, "u_light_params": params,
+            "u_light_color": col}
+
+
+@functools.cache
+def _studio():
+    """The built-in studio environment, prefiltered once per process (and cached on disk)."""
+    from ..environment import prefilter, studio_environment
+
+    return prefilter(studio_environment(), name="studio")

@@ -108,7 +108,8 @@ def _weld_with_tangents(mesh: Mesh, corner_vertex: np.ndarray, corner_t: np.ndar
     ids, first = weld(key)
     src = corner_vertex[first]
     return Mesh(positions=mesh.positions[src], faces=ids.reshape(-1, 3), normals=mesh.normals[src],
-                uvs=[uv[src] for uv in mesh.uvs], tangents=corner_t[first], material=mesh.material, name=mesh.name)
+                uvs=[uv[src] for uv in mesh.uvs], tangents=corner_t[first], material=mesh.material, name=mesh.name,
+                colors=None if mesh.colors is None else mesh.colors[src])
 
 
 __all__ = ["METHODS", "TangentReport", "compute_tangents", "lengyel_tangents", "mikktspace_corners",

@@ -158,7 +158,7 @@ export class Viewer {
     if (mapped && this.textures.normal) defines.push("HAS_NORMAL_MAP");
     if (this.textures.base && !s.debug) defines.push("HAS_BASE_COLOR_MAP");
     if (s.frame === "orthonormal") defines.push("FRAME_ORTHONORMAL");
-    if (s.shading !== "normal-mapped") defines.push("SHADING_" + s.shading.toUpperCase().replace("-", "_"));
+    if (s.shading !== "normal-mapped") defines.push("NORMALS_" + s.shading.toUpperCase().replace("-", "_"));
     if (s.debug) defines.push(s.debug, "AOV_AS_COLOR");
     const p = await this.program(defines);
     const w = this.canvas.width, h = this.canvas.height;
@@ -192,6 +192,7 @@ export class Viewer {
     gl.uniform3fv(u("u_ambient"), [s.ambient, s.ambient, s.ambient]);
     gl.uniform1f(u("u_specular"), s.specular);
     gl.uniform1f(u("u_shininess"), s.shininess);
+    gl.uniform1f(u("u_exposure"), 1);  // tonemap.glsl: no exposure change, no tone mapping (the lecture's path)
     gl.uniform1i(u("u_light_count"), s.lights.length);
     const pos = new Float32Array(32), col = new Float32Array(24);
     s.lights.forEach((l, i) => { pos.set(l.position, i * 4); col.set(l.color, i * 3); });

@@ -1,0 +1,339 @@
+"""glTF metallic-roughness shading: analytic truths (GGX normalisation, white furnace, energy bounds), the
+GLSL against its NumPy twin, and each material feature changing the image exactly where the material says."""
+
+import numpy as np
+import pytest
+
+from normalkit import pbr
+from normalkit.environment import prefilter, uniform_environment
+from normalkit.mesh import plane, uv_sphere
+from normalkit.scene import ImageData, Instance, Light, Material, Scene, TextureRef
+from normalkit.shading import linear_to_srgb
+
+render = pytest.importorskip("normalkit.render")
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    try:
+        r = render.Renderer()
+    except Exception as exc:  # no EGL on this machine
+        pytest.skip(f"no headless OpenGL: {exc}")
+    yield r
+    r.release()
+
+
+@pytest.fixture(scope="module")
+def furnace():
+    return prefilter(uniform_environment(1.0), name="furnace", cache=False)
+
+
+def _sphere(material: Material, **kw) -> Scene:
+    return Scene(instances=[Instance(uv_sphere(48, 96).with_(material=0), np.eye(4))], materials=[material], **kw)
+
+
+ORTHO = render.Camera(eye=(0.0, 0.0, 4.0), ortho=1.05)
+LIGHT_DIR = np.array([-0.5, 0.6, 0.8]) / np.linalg.norm([-0.5, 0.6, 0.8])
+
+
+def _settings(**kw):
+    base = dict(size=(96, 96), camera=ORTHO, shading="pbr", environment=None, output="linear", samples=1,
+                lights=[Light(vector=tuple(LIGHT_DIR), intensity=1.0)])
+    base.update(kw)
+    return render.RenderSettings(**base)
+
+
+# ------------------------------------------------------------------ analytic
+@pytest.mark.parametrize("alpha", [0.05, 0.2, 0.5, 1.0])
+def test_ggx_distribution_integrates_to_one_projected(alpha):
+    """Integral of D(h) (n.h) over the hemisphere is 1 (the microfacets' projected area is the surface's)."""
+    mu = np.linspace(0, 1, 400001)
+    integrand = pbr.d_ggx(alpha, mu) * mu * 2 * np.pi
+    assert np.trapezoid(integrand, mu) == pytest.approx(1.0, abs=2e-4)
+
+
+@pytest.mark.parametrize("roughness", [0.3, 0.6, 1.0])
+@pytest.mark.parametrize("nv", [0.02, 0.1, 0.5, 1.0])
+def test_energy_stays_bounded_at_every_angle(nv, roughness):
+    """A white metal reflects at most what arrives, down to grazing views. A white dielectric can exceed 1 at
+    grazing angles: Appendix B's fresnel_mix weights a Lambert base by 1 - F(v.h), which is not energy
+    conserving (measured maximum 1.33 at n.v = 0.02, roughness 0.3); it stays bounded."""
+    metal = pbr.directional_albedo(nv, (1, 1, 1), 1.0, roughness, 400, 400)[0]
+    dielectric = pbr.directional_albedo(nv, (1, 1, 1), 0.0, roughness, 400, 400)[0]
+    assert 0 < metal <= 1.0 + 1e-3
+    assert 0 < dielectric <= 1.35
+
+
+def test_split_sum_table_matches_quadrature():
+    """The importance-sampled table (A, B) against the hemisphere quadrature of the same BRDF: for f0 = 1 the
+    specular albedo is A + B, for f0 = 0 it is B."""
+    lut = pbr.brdf_lut()
+    size = lut.shape[0]
+    assert (lut.sum(-1) <= 1.0 + 2e-3).all() and (lut >= 0).all()
+    for i, j in ((8, 8), (16, 24), (28, 4), (31, 31)):
+        nv, rough = (j + 0.5) / size, (i + 0.5) / size
+        if rough < 0.25:
+            continue  # quadrature cannot resolve very narrow lobes
+        white = pbr.directional_albedo(nv, (1, 1, 1), 1.0, rough, 600, 300)[0]
+        assert lut[i, j].sum() == pytest.approx(white, abs=0.01)
+
+
+# ------------------------------------------------------------------ the GLSL against its twin
+@pytest.mark.parametrize("metallic, roughness, base", [(0.0, 0.5, (0.8, 0.4, 0.2)), (1.0, 0.3, (0.9, 0.7, 0.3)),
+                                                       (0.5, 0.8, (0.3, 0.6, 0.9)), (0.0, 0.05, (1, 1, 1))])
+def test_gl_brdf_equals_the_numpy_twin(renderer, metallic, roughness, base):
+    """Appendix B in brdf.glsl = Appendix B in normalkit.pbr, pixel by pixel, for one directional light."""
+    sc = _sphere(Material(base_color=(*base, 1.0), metallic=metallic, roughness=roughness))
+    n = renderer.render(sc, _settings(aov="normal"))
+    lit = renderer.render(sc, _settings())
+    sel = n.mask & lit.mask
+    normals = n.pixels[sel][:, :3].astype(np.float64)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    v = np.array(ORTHO.eye) - normals  # on the unit sphere the position is the normal
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    diff, spec = pbr.brdf_lobes(normals, v, np.broadcast_to(LIGHT_DIR, normals.shape), base, metallic, roughness)
+    want = diff + spec
+    got = lit.pixels[sel][:, :3]
+    err = np.abs(got - want) / np.maximum(1.0, want)
+    assert sel.sum() > 4000
+    assert np.percentile(err, 99) < 2e-3 and err.max() < 0.05, (np.percentile(err, 99), err.max())
+
+
+def test_rough_dielectric_diffuse_is_the_phong_lambert_term(renderer):
+    """Metallic 0, roughness 1: the PBR path's diffuse lobe is the Phong path's Lambert term times
+    (1 - F(v.h)) / pi, v toward the eye (from the unit sphere's points, which are their normals)."""
+    sc = _sphere(Material(base_color=(0.7, 0.5, 0.3, 1.0), metallic=0.0, roughness=1.0))
+    p = renderer.render(sc, _settings(aov="diffuse"))
+    q = renderer.render(sc, _settings(aov="diffuse", shading="phong", ambient=0.0))
+    n = renderer.render(sc, _settings(aov="normal"))
+    sel = p.mask & q.mask & n.mask
+    v = np.array(ORTHO.eye) - n.pixels[sel][:, :3]
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    h = v + LIGHT_DIR
+    vh = (v * h).sum(1) / np.linalg.norm(h, axis=1)
+    factor = (1 - (0.04 + 0.96 * (1 - vh) ** 5)) / np.pi
+    assert sel.sum() > 4000
+    np.testing.assert_allclose(p.pixels[sel][:, :3], q.pixels[sel][:, :3] * factor[:, None], atol=2e-5, rtol=2e-3)
+
+
+@pytest.mark.parametrize("roughness", [0.05, 0.3, 0.7, 1.0])
+@pytest.mark.parametrize("metallic", [0.0, 1.0])
+def test_white_furnace(renderer, furnace, metallic, roughness):
+    """Base colour 1 in a uniform white environment, no other light: never brighter than the environment;
+    a white dielectric gives back all of it, a smooth white metal nearly all (the rest is multiple scattering
+    that a single-scattering BRDF loses, more of it the rougher the metal)."""
+    sc = _sphere(Material(metallic=metallic, roughness=roughness))
+    res = renderer.render(sc, _settings(environment=furnace, lights=[]))
+    rgb = res.pixels[res.mask][:, :3]
+    assert rgb.max() <= 1.0 + 2e-3
+    if metallic == 0.0:
+        assert rgb.min() >= 0.995
+    elif roughness <= 0.3:
+        assert np.median(rgb) >= 0.95
+    else:  # single scattering only: a rough metal loses up to 70 % (test_energy_stays_bounded_at_every_angle)
+        assert np.median(rgb) >= 0.3
+
+
+def test_neutral_tone_mapping_is_khronos_pbr_neutral(renderer):
+    """The 8-bit output is sRGB(PBR Neutral(linear)), the NumPy formula of the Khronos reference."""
+    sc = _sphere(Material(base_color=(1.0, 0.6, 0.3, 1.0), metallic=0.0, roughness=0.4))
+    lights = [Light(vector=tuple(LIGHT_DIR), intensity=6.0)]  # bright: most pixels above the knee
+    lin = renderer.render(sc, _settings(lights=lights))
+    srgb = renderer.render(sc, _settings(lights=lights, output="srgb8"))
+    sel = lin.mask & srgb.mask
+    want = np.round(linear_to_srgb(pbr.tonemap_neutral(lin.pixels[sel][:, :3])) * 255)
+    assert np.abs(srgb.pixels[sel][:, :3].astype(int) - want).max() <= 1
+
+
+@pytest.mark.parametrize("metallic", [0.0, 1.0])
+def test_default_light_does_not_clip_white(renderer, metallic):
+    """A white untextured mesh under the PBR path's default light, environment and tone mapping: no pixel at
+    250 or more (the Phong path's white clips on about a fifth of its pixels)."""
+    sc = _sphere(Material(metallic=metallic, roughness=1.0 if metallic else 0.5))
+    res = renderer.render(sc, render.RenderSettings(size=(160, 160), shading="pbr"))
+    rgb = res.pixels[res.mask][:, :3]
+    assert rgb.max() < 250 and rgb.mean() > 90
+
+
+# ------------------------------------------------------------------ material features, where the material says
+def _halves(left, right, size: int = 64) -> np.ndarray:
+    img = np.empty((size, size, len(left)), np.uint8)
+    img[:, : size // 2] = left
+    img[:, size // 2:] = right
+    return img
+
+
+def _quad_scene(material: Material, images, *, z: float = 0.0, uv1=None) -> Scene:
+    q = plane(1.4, 1.4)  # wider than the view: every pixel covered
+    if uv1 is not None:
+        q = q.with_(uvs=[q.uvs[0], uv1(q.uvs[0])])
+    world = np.eye(4)
+    world[2, 3] = z
+    return Scene(instances=[Instance(q.with_(material=0), world)], materials=[material],
+                 images=[ImageData(b"", "image/png", f"im{i}", im) for i, im in enumerate(images)])
+
+
+FRONT = render.Camera(eye=(0.0, 0.0, 3.0), ortho=0.6)
+
+
+def _front(**kw):
+    return _settings(camera=FRONT, size=(64, 64), **kw)
+
+
+def _cols(res):
+    """Covered-pixel mean colour of the image's left and right thirds (away from the seam)."""
+    w = res.pixels.shape[1]
+    return res.pixels[:, 4: w // 3, :3], res.pixels[:, 2 * w // 3: w - 4, :3]
+
+
+def test_emission_adds_light_only_where_its_texture_says(renderer):
+    tex = _halves((0, 0, 0), (255, 255, 255))
+    plain = _quad_scene(Material(roughness=0.7), [tex])
+    glowing = _quad_scene(Material(roughness=0.7, emissive=(1.0, 0.5, 0.25), emissive_texture=TextureRef(0),
+                                   emissive_strength=2.0), [tex])
+    a, b = renderer.render(plain, _front()), renderer.render(glowing, _front())
+    (al, ar), (bl, br) = _cols(a), _cols(b)
+    np.testing.assert_array_equal(al, bl)  # black texels: nothing added
+    np.testing.assert_allclose(br - ar, np.broadcast_to([2.0, 1.0, 0.5], ar.shape), atol=1e-5)  # factor x strength
+
+
+def test_occlusion_darkens_only_the_environment_where_its_texture_says(renderer, furnace):
+    tex = _halves((0,), (255,))[..., :1]
+    mat = Material(roughness=0.7, base_color=(0.8, 0.8, 0.8, 1.0))
+    occluded = Material(roughness=0.7, base_color=(0.8, 0.8, 0.8, 1.0), occlusion_texture=TextureRef(0, scale=0.75))
+    light = [Light(vector=(0.0, 0.3, 1.0), intensity=2.0)]
+    a = renderer.render(_quad_scene(mat, [tex]), _front(environment=furnace, lights=light))
+    b = renderer.render(_quad_scene(occluded, [tex]), _front(environment=furnace, lights=light))
+    direct = renderer.render(_quad_scene(mat, [tex]), _front(lights=light))
+    (al, ar), (bl, br), (dl, _) = _cols(a), _cols(b), _cols(direct)
+    np.testing.assert_array_equal(ar, br)  # occlusion 1: unchanged
+    # occlusion 0 at strength 0.75: the environment's share is 1 - 0.75 of what it was; direct light stays
+    np.testing.assert_allclose(bl - dl, (al - dl) * 0.25, atol=1e-4)
+
+
+@pytest.mark.parametrize("mode", ["OPAQUE", "MASK", "BLEND"])
+def test_alpha_modes(renderer, mode):
+    tex = _halves((200, 200, 200, 0), (200, 200, 200, 255))
+    mat = Material(roughness=0.7, base_color_texture=TextureRef(0), alpha_mode=mode,
+                   base_color=(1.0, 1.0, 1.0, 0.5 if mode == "BLEND" else 1.0))
+    res = renderer.render(_quad_scene(mat, [tex]), _front(output="srgb8", background=(0.0, 0.0, 1.0)))
+    left, right = res.mask[:, 4:20], res.mask[:, 44:60]
+    assert right.all()
+    if mode == "OPAQUE":
+        assert left.all()
+        assert (res.pixels[:, 4:20, 3] == 255).all()
+    elif mode == "MASK":
+        assert not left.any()
+        assert (res.pixels[:, 4:20, 2] == 255).all()  # the background shows through
+    else:
+        assert not left.any()  # alpha 0 x 0.5: nothing
+        assert (res.pixels[:, 44:60, 3] == 128).all() or (res.pixels[:, 44:60, 3] == 127).all()
+
+
+def test_blended_surfaces_are_drawn_back_to_front(renderer):
+    """Two half-transparent quads, listed in either order: the same picture, the near one over the far one."""
+    red = Material(base_color=(1, 0, 0, 0.5), alpha_mode="BLEND", emissive=(1, 0, 0), roughness=1.0)
+    green = Material(base_color=(0, 1, 0, 0.5), alpha_mode="BLEND", emissive=(0, 1, 0), roughness=1.0)
+    near, far = plane(1.4, 1.4).with_(material=0), plane(1.4, 1.4).with_(material=1)
+    t_near, t_far = np.eye(4), np.eye(4)
+    t_near[2, 3] = 0.5
+    out = []
+    for order in ((near, far), (far, near)):
+        inst = [Instance(m, t_near if m is near else t_far) for m in order]
+        sc = Scene(instances=inst, materials=[red, green])
+        out.append(renderer.render(sc, _front(output="srgb8", lights=[], tone_mapping="none")).pixels)
+    np.testing.assert_array_equal(out[0], out[1])
+    # green over nothing: 0.5 G; red over that: 0.5 R + 0.5 (0.5 G), blended as sRGB values (as three.js does)
+    assert np.abs(out[0][32, 32, :3].astype(int) - [128, 64, 0]).max() <= 1
+
+
+def test_texcoord_1_is_used_where_the_material_says(renderer):
+    tex = _halves((0, 0, 0), (255, 255, 255))
+    mirrored = lambda uv: np.stack([1 - uv[:, 0], uv[:, 1]], 1)  # noqa: E731
+    for texcoord, bright in ((0, "right"), (1, "left")):
+        mat = Material(roughness=1.0, emissive=(1, 1, 1), emissive_texture=TextureRef(0, texcoord=texcoord))
+        res = renderer.render(_quad_scene(mat, [tex], uv1=mirrored), _front(lights=[]))
+        left, right = _cols(res)
+        lit, dark = (right, left) if bright == "right" else (left, right)
+        assert np.allclose(lit, 1.0, atol=1e-4) and np.allclose(dark, 0.0, atol=1e-6)
+
+
+def test_vertex_colours_multiply_the_base_colour(renderer):
+    q = plane(1.4, 1.4)
+    q = q.with_(colors=np.tile([1.0, 0.0, 0.0, 1.0], (len(q.positions), 1)).astype(np.float32), material=0)
+    sc = Scene(instances=[Instance(q, np.eye(4))], materials=[Material(roughness=1.0)])
+    res = renderer.render(sc, _front())
+    rgb = res.pixels[res.mask][:, :3]
+    assert rgb[:, 0].min() > 0.1
+    assert rgb[:, 1:].max() < 0.05 * rgb[:, 0].min() + 0.02  # only the specular lobe is left in G and B
+
+
+def test_metallic_roughness_texture_channels(renderer):
+    """B is metalness, G roughness: a rough dielectric half and a metal half read from one texture."""
+    tex = _halves((0, 255, 0), (0, 140, 255))  # left: roughness 1, metalness 0; right: roughness 140/255, metal
+    base = (0.9, 0.6, 0.2)
+    mat = Material(base_color=(*base, 1.0), metallic=1.0, roughness=1.0, metallic_roughness_texture=TextureRef(0))
+    light = Light(vector=(0.0, 0.0, 1.0), intensity=1.0)
+    res = renderer.render(_quad_scene(mat, [tex]), _front(lights=[light]))
+    y, x = np.mgrid[0:64, 0:64]
+    p = np.stack([(x + 0.5) / 64 * 1.2 - 0.6, 0.6 - (y + 0.5) / 64 * 1.2, np.zeros(x.shape)], -1)
+    v = np.array(FRONT.eye) - p
+    v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    n = np.broadcast_to([0.0, 0.0, 1.0], v.shape)
+    for cols, (m, r) in ((slice(4, 21), (0.0, 1.0)), (slice(43, 60), (1.0, 140 / 255))):
+        d, sp = pbr.brdf_lobes(n[:, cols], v[:, cols], n[:, cols], base, m, r)
+        np.testing.assert_allclose(res.pixels[:, cols, :3], d + sp, rtol=0.01)
+
+
+# ------------------------------------------------------------------ punctual lights
+def test_spot_light_cone(renderer):
+    """KHR_lights_punctual's spot: full strength inside the inner cone, nothing outside the outer one."""
+    spot = Light(kind="spot", vector=(0.0, 0.0, 1.0), direction=(0.0, 0.0, -1.0), intensity=1.0,
+                 inner_cone=np.radians(10), outer_cone=np.radians(20))
+    point = Light(kind="point", vector=(0.0, 0.0, 1.0), intensity=1.0)
+    sc = Scene(instances=[Instance(plane(1.2, 1.2).with_(material=0), np.eye(4))], materials=[Material(roughness=1)])
+    cam = render.Camera(eye=(0.0, 0.0, 3.0), ortho=0.6)
+    s = render.RenderSettings(size=(121, 121), camera=cam, shading="pbr", environment=None, output="linear",
+                              samples=1, lights=[spot])
+    a = renderer.render(sc, s).pixels[..., 0]
+    s.lights = [point]
+    b = renderer.render(sc, s).pixels[..., 0]
+    y, x = np.mgrid[0:121, 0:121]
+    r = np.hypot(x - 60, y - 60) / 60 * 0.6  # world units from the axis, on the plane 1 below the light
+    angle = np.degrees(np.arctan(r))
+    inner, outer = angle < 9, (angle > 21) & (angle < 30)
+    np.testing.assert_allclose(a[inner], b[inner], rtol=1e-4)
+    assert np.abs(a[outer]).max() == 0.0
+
+
+def test_lights_round_trip_through_gltf(tmp_path):
+    from normalkit.io.gltf import read_gltf, write_gltf
+
+    lights = [Light(kind="directional", vector=(0.0, 0.6, 0.8), intensity=3.0, name="sun"),
+              Light(kind="point", vector=(1.0, 2.0, 3.0), color=(1.0, 0.5, 0.25), intensity=40.0, range=9.0),
+              Light(kind="spot", vector=(0.0, 3.0, 0.0), direction=(0.0, -1.0, 0.0), intensity=20.0,
+                    inner_cone=0.2, outer_cone=0.5)]
+    sc = Scene(instances=[Instance(plane(1, 1).with_(material=0), np.eye(4))], materials=[Material()],
+               lights=lights)
+    write_gltf(tmp_path / "lit.glb", sc)
+    back = read_gltf(tmp_path / "lit.glb").lights
+    assert [lt.kind for lt in back] == ["directional", "point", "spot"]
+    for a, b in zip(lights, back, strict=True):
+        assert np.allclose(a.color, b.color) and a.intensity == pytest.approx(b.intensity)
+        assert a.range == b.range and a.inner_cone == pytest.approx(b.inner_cone)
+        if a.kind == "directional":
+            assert np.allclose(np.asarray(a.vector) / np.linalg.norm(a.vector), b.vector, atol=1e-6)
+        else:
+            assert np.allclose(a.vector, b.vector, atol=1e-6)
+        if a.kind == "spot":
+            assert np.allclose(a.direction, b.direction, atol=1e-6)
+
+
+def test_meshes_keep_vertex_colours_through_gltf(tmp_path):
+    from normalkit.io.gltf import read_gltf, write_gltf
+
+    q = plane(1, 1)
+    colours = np.random.default_rng(0).random((len(q.positions), 4)).astype(np.float32)
+    sc = Scene(instances=[Instance(q.with_(material=0, colors=colours), np.eye(4))], materials=[Material()])
+    write_gltf(tmp_path / "c.glb", sc)
+    assert np.array_equal(read_gltf(tmp_path / "c.glb").instances[0].mesh.colors, colours)
