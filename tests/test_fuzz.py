@@ -1,6 +1,6 @@
 """Bad input as a class: every reader, fed valid files and mutations of them, raises NormalkitError or succeeds.
 
-Strategies build a valid file of each kind (PNG 8/16, JPEG, TGA, TIFF, EXR, NPY, GLB, glTF, OBJ, PLY), then
+Strategies build a valid file of each kind (PNG 8/16, JPEG, TGA, TIFF, EXR, NPY, GLB, glTF, OBJ, PLY, HDR), then
 mutate it: truncation, bit flips, overwritten byte runs, lying lengths (a large or negative 32-bit number put
 at a random offset), and for glTF a random field of the JSON set to a value of the wrong kind. The contract
 (never another exception type, bounded time, bounded memory) is asserted, never a message.
@@ -83,11 +83,16 @@ def _exr(tmp: Path) -> bytes:
 def _gltf(tmp: Path, suffix: str) -> bytes:
     from normalkit.io import write_gltf
     from normalkit.mesh import uv_sphere
-    from normalkit.scene import Instance, Scene
+    from normalkit.scene import Instance, Light, Material, Scene
     from normalkit.tangents import compute_tangents
 
     m, _ = compute_tangents(uv_sphere(3, 4))
-    return write_gltf(tmp / f"valid{suffix}", Scene(instances=[Instance(m, np.eye(4))]), overwrite=True).read_bytes()
+    m = m.with_(material=0, colors=np.ones((len(m.positions), 4), np.float32))
+    mat = Material(metallic=0.5, roughness=0.25, emissive=(0.1, 0.2, 0.3), emissive_strength=2.0, alpha_mode="MASK")
+    lights = [Light(kind="spot", vector=(0.0, 2.0, 0.0), direction=(0.0, -1.0, 0.0), range=5.0),
+              Light(kind="directional")]
+    scene = Scene(instances=[Instance(m, np.eye(4))], materials=[mat], lights=lights)
+    return write_gltf(tmp / f"valid{suffix}", scene, overwrite=True).read_bytes()
 
 
 OBJ = (b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n"
@@ -163,6 +168,23 @@ def test_exr_reader(tmp_path_factory):
     @given(mutated(valid))
     def check(blob):
         _contract(read_image, folder / "f.exr", blob)
+
+    check()
+
+
+def test_environment_reader(tmp_path_factory):
+    import cv2
+
+    from normalkit.environment import read_environment
+
+    folder = tmp_path_factory.mktemp("hdr")
+    env = np.random.default_rng(3).random((8, 16, 3)).astype(np.float32) * 3
+    valid = cv2.imencode(".hdr", env)[1].tobytes()
+
+    @FUZZ
+    @given(mutated(valid))
+    def check(blob):
+        _contract(read_environment, folder / "f.hdr", blob)
 
     check()
 

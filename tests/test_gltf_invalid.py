@@ -27,6 +27,11 @@ def valid(tmp_path_factory):
     doc = json.loads(p.read_text())
     doc["nodes"].append({"name": "parent", "children": [1]})  # nodes: 0 and 2 are roots, 1 the child of 2
     doc["scenes"][0]["nodes"] = [0, 2]
+    doc["extensionsUsed"] = ["KHR_lights_punctual"]
+    doc["extensions"] = {"KHR_lights_punctual": {"lights": [
+        {"type": "spot", "intensity": 5.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.6}}]}}
+    doc["nodes"].append({"name": "lamp", "translation": [0, 2, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}})
+    doc["scenes"][0]["nodes"].append(3)
     return doc
 
 
@@ -68,6 +73,21 @@ CASES = [
     ("SPARSE_COUNT_TOO_LARGE", (("accessors", 0, "sparse"), {"count": 10**6, "indices": {"bufferView": 0,
                                 "componentType": 5123}, "values": {"bufferView": 0}}), "sparse.count"),
     ("MATERIAL_SCALE_NON_FINITE", (("materials", 0, "normalTexture", "scale"), math.inf), "scale"),
+    ("VALUE_NOT_IN_RANGE metallicFactor", (("materials", 0, "pbrMetallicRoughness", "metallicFactor"), 2.0),
+     "metallicFactor"),
+    ("ARRAY_LENGTH_NOT_IN_LIST emissiveFactor", (("materials", 0, "emissiveFactor"), [1, 0]), "emissiveFactor"),
+    ("VALUE_NOT_IN_LIST alphaMode", (("materials", 0, "alphaMode"), "SOMETIMES"), "alphaMode"),
+    ("VALUE_NOT_IN_RANGE alphaCutoff", (("materials", 0, "alphaCutoff"), -0.5), "alphaCutoff"),
+    ("VALUE_NOT_IN_RANGE emissiveStrength", (("materials", 0, "extensions"),
+                                             {"KHR_materials_emissive_strength": {"emissiveStrength": -1}}),
+     "emissiveStrength"),
+    ("UNRESOLVED_REFERENCE light", (("nodes", 3, "extensions", "KHR_lights_punctual", "light"), 4), "light 4"),
+    ("VALUE_NOT_IN_LIST light type", (("extensions", "KHR_lights_punctual", "lights", 0, "type"), "area"), "type"),
+    ("TYPE_MISMATCH light intensity", (("extensions", "KHR_lights_punctual", "lights", 0, "intensity"), "bright"),
+     "intensity"),
+    ("VALUE_NOT_IN_RANGE light range", (("extensions", "KHR_lights_punctual", "lights", 0, "range"), 0), "range"),
+    ("KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES", (("extensions", "KHR_lights_punctual", "lights", 0, "spot"),
+                                               {"innerConeAngle": 0.7, "outerConeAngle": 0.5}), "innerConeAngle"),
 ]
 
 
@@ -85,7 +105,8 @@ def test_each_invalid_file_is_refused_naming_the_problem(tmp_path, valid, name, 
 def test_the_unchanged_file_reads(tmp_path, valid):
     p = tmp_path / "good.gltf"
     p.write_text(json.dumps(valid))
-    assert len(load_scene(p).instances) == 2
+    scene = load_scene(p)
+    assert len(scene.instances) == 2 and [lt.kind for lt in scene.lights] == ["spot"]
 
 
 def test_a_node_graph_with_exponentially_many_paths_is_refused_at_once(tmp_path, valid):

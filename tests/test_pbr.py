@@ -337,3 +337,110 @@ def test_meshes_keep_vertex_colours_through_gltf(tmp_path):
     sc = Scene(instances=[Instance(q.with_(material=0, colors=colours), np.eye(4))], materials=[Material()])
     write_gltf(tmp_path / "c.glb", sc)
     assert np.array_equal(read_gltf(tmp_path / "c.glb").instances[0].mesh.colors, colours)
+
+
+# ------------------------------------------------------------------ the command line
+def _run(*argv):
+    import io
+
+    from normalkit.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    code = main(list(argv), stdout=out, stderr=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_render_uses_pbr_for_gltf_and_phong_for_the_lecture_scenes(tmp_path, asset):
+    code, out, err = _run("render", str(asset("NormalTangentMirrorTest.glb")), "-o", str(tmp_path / "a.png"),
+                          "--size", "64x48")
+    assert code == 0, err
+    assert "pbr" in out
+    code, out, err = _run("render", "rocks-sphere", "-o", str(tmp_path / "b.png"), "--size", "64x48")
+    assert code == 0 and "phong" in out
+
+
+def test_render_names_unsupported_extensions(tmp_path, asset):
+    """SheenChair (Wayfair) uses KHR_materials_sheen and KHR_materials_variants: both are named, once."""
+    code, _, err = _run("render", str(asset("SheenChair.glb")), "-o", str(tmp_path / "c.png"), "--size", "64x48")
+    assert code == 0, err
+    notes = [line for line in err.splitlines() if "unsupported" in line]
+    assert len(notes) == 1 and "KHR_materials_sheen" in notes[0] and "KHR_materials_variants" in notes[0]
+    code, out, _ = _run("info", str(asset("SheenChair.glb")), "--json")
+    import json
+
+    info = json.loads(out)
+    assert set(info["unsupported_extensions"]) == {"KHR_materials_sheen", "KHR_materials_variants"}
+    assert info["materials"][0]["unsupported"] == ["KHR_materials_sheen"]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--shading", "flat"], ["--normals flat"]),
+    (["--shading", "toon"], ["--shading", "pbr or phong"]),
+    (["--environment", "missing.hdr"], ["missing.hdr", "no such file"]),
+    (["--environment", "sky.png"], ["sky.png", ".hdr or .exr"]),
+    (["--exposure", "nan"], ["--exposure"]),
+    (["--tone-mapping", "filmic"], ["--tone-mapping"]),
+])
+def test_render_refuses_bad_lighting_options(tmp_path, argv, words):
+    out = tmp_path / "o.png"
+    code, _, err = _run("render", "rocks-sphere", "-o", str(out), *argv)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert all(w in err for w in words), err
+    assert not out.exists()
+
+
+def test_environment_files(tmp_path, renderer):
+    """An equirectangular .exr lights the model; one of the wrong shape or with negative radiance is refused."""
+    from normalkit.environment import read_environment, studio_environment
+    from normalkit.io import write_image
+
+    env = studio_environment(64)
+    path = write_image(tmp_path / "studio.exr", env)
+    np.testing.assert_allclose(read_environment(path), env, rtol=1e-3)  # half floats in the file
+    code, _, err = _run("render", "rocks-sphere", "-o", str(tmp_path / "e.png"), "--shading", "pbr",
+                        "--environment", str(path), "--size", "64x48")
+    assert code == 0, err
+    bad = write_image(tmp_path / "square.exr", np.ones((32, 32, 3), np.float32))
+    code, _, err = _run("render", "rocks-sphere", "-o", str(tmp_path / "f.png"), "--environment", str(bad))
+    assert code == 2 and "twice as wide" in err
+    neg = write_image(tmp_path / "neg.exr", -np.ones((16, 32, 3), np.float32))
+    code, _, err = _run("render", "rocks-sphere", "-o", str(tmp_path / "g.png"), "--environment", str(neg))
+    assert code == 2 and "negative" in err
+
+
+def test_environment_hdr_files(tmp_path):
+    """Radiance .hdr through OpenCV's decoder; a lying header is refused before decoding."""
+    import cv2
+
+    from normalkit.environment import read_environment
+    from normalkit.errors import NormalkitError
+
+    env = np.random.default_rng(1).random((16, 32, 3)).astype(np.float32) * 4
+    path = tmp_path / "sky.hdr"
+    assert cv2.imwrite(str(path), env[..., ::-1])
+    back = read_environment(path)
+    # RGBE: 8 bits of mantissa under one exponent shared by the three channels
+    assert (np.abs(back - env) <= env.max(-1, keepdims=True) / 64).all()
+    blob = path.read_bytes().replace(b"-Y 16 +X 32", b"-Y 900000 +X 1800000")
+    (tmp_path / "huge.hdr").write_bytes(blob)
+    with pytest.raises(NormalkitError, match="huge.hdr"):
+        read_environment(tmp_path / "huge.hdr")
+    (tmp_path / "junk.hdr").write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 4 +X 8\n\x00\x01")
+    with pytest.raises(NormalkitError, match="junk.hdr"):
+        read_environment(tmp_path / "junk.hdr")
+
+
+def test_prefiltering_is_cached_on_disk(tmp_path, monkeypatch):
+    from normalkit import environment
+
+    monkeypatch.setenv("NORMALKIT_CACHE", str(tmp_path))
+    env = environment.studio_environment(64)
+    first = environment.prefilter(env)
+    files = list((tmp_path / "environments").glob("*.npz"))
+    assert len(files) == 1
+    again = environment.prefilter(env)
+    for a, b in zip(first.levels, again.levels, strict=True):
+        assert np.array_equal(a, b)
+    files[0].write_bytes(b"damaged")  # a damaged cache file is made again
+    third = environment.prefilter(env)
+    assert np.array_equal(third.sh, first.sh)

@@ -42,6 +42,15 @@ class _Check:
         if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < lo):
             raise self.fail(where, f"expected a whole number >= {lo}, got {value!r}")
 
+    def factor(self, where: str, value, lo: float = 0.0, hi: float = math.inf) -> None:
+        """An optional number in [lo, hi] (glTF's factors, cutoffs and strengths)."""
+        if value is None:
+            return
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+                and lo <= value <= hi):
+            span = f"{lo:g} to {hi:g}" if math.isfinite(hi) else f">= {lo:g}"
+            raise self.fail(where, f"expected a number {span}, got {value!r}")
+
     def numbers(self, where: str, values, count: int) -> None:
         if values is None:
             return
@@ -145,9 +154,27 @@ def check_document(doc, path: Path) -> None:
         pbr = m.pbrMetallicRoughness
         infos = {"normalTexture": m.normalTexture, "occlusionTexture": m.occlusionTexture,
                  "emissiveTexture": m.emissiveTexture}
+        w = f"materials[{i}]"
         if pbr is not None:
             infos.update(baseColorTexture=pbr.baseColorTexture, metallicRoughnessTexture=pbr.metallicRoughnessTexture)
-            c.numbers(f"materials[{i}].pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor, 4)
+            c.numbers(f"{w}.pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor, 4)
+            c.factor(f"{w}.pbrMetallicRoughness.metallicFactor", pbr.metallicFactor, 0, 1)
+            c.factor(f"{w}.pbrMetallicRoughness.roughnessFactor", pbr.roughnessFactor, 0, 1)
+        c.numbers(f"{w}.emissiveFactor", m.emissiveFactor, 3)
+        c.factor(f"{w}.alphaCutoff", m.alphaCutoff)
+        if m.alphaMode is not None and m.alphaMode not in ("OPAQUE", "MASK", "BLEND"):
+            raise c.fail(f"{w}.alphaMode", f"expected OPAQUE, MASK or BLEND, got {m.alphaMode!r}")
+        if m.occlusionTexture is not None:
+            c.factor(f"{w}.occlusionTexture.strength", m.occlusionTexture.strength, 0, 1)
+        exts = m.extensions if m.extensions is not None else {}
+        if not isinstance(exts, dict):
+            raise c.fail(f"{w}.extensions", "expected an object")
+        strength = exts.get("KHR_materials_emissive_strength")
+        if strength is not None:
+            if not isinstance(strength, dict):
+                raise c.fail(f"{w}.extensions.KHR_materials_emissive_strength", "expected an object")
+            c.factor(f"{w}.extensions.KHR_materials_emissive_strength.emissiveStrength",
+                     strength.get("emissiveStrength"))
         for name, info in infos.items():
             if info is not None:
                 c.ref(f"materials[{i}].{name}.index", info.index, "textures")
@@ -156,6 +183,7 @@ def check_document(doc, path: Path) -> None:
         if nt is not None and nt.scale is not None and not (isinstance(nt.scale, (int, float))
                                                           and math.isfinite(nt.scale)):
             raise c.fail(f"materials[{i}].normalTexture.scale", f"expected a finite number, got {nt.scale!r}")
+    _lights(c, doc)
     for mi, mesh in enumerate(doc.meshes or []):
         if not mesh.primitives:
             raise c.fail(f"meshes[{mi}]", "has no primitives")
@@ -217,3 +245,38 @@ def check_document(doc, path: Path) -> None:
         c.ref(f"skins[{si}].inverseBindMatrices", skin.inverseBindMatrices, "accessors")
         for k, j in enumerate(skin.joints or []):
             c.ref(f"skins[{si}].joints[{k}]", j, "nodes")
+
+
+def _lights(c: _Check, doc) -> None:
+    """KHR_lights_punctual: the lights' fields and the nodes' references to them."""
+    ext = (doc.extensions or {}).get("KHR_lights_punctual") if isinstance(doc.extensions, (dict, type(None))) else 0
+    if ext is not None and not (isinstance(ext, dict) and isinstance(ext.get("lights", []), list)):
+        raise c.fail("extensions.KHR_lights_punctual", "expected an object with a list of lights")
+    lights = (ext or {}).get("lights", [])
+    for i, d in enumerate(lights):
+        w = f"extensions.KHR_lights_punctual.lights[{i}]"
+        if not isinstance(d, dict):
+            raise c.fail(w, "expected an object")
+        if d.get("type") not in ("directional", "point", "spot"):
+            raise c.fail(f"{w}.type", f"expected directional, point or spot, got {d.get('type')!r}")
+        c.numbers(f"{w}.color", d.get("color"), 3)
+        c.factor(f"{w}.intensity", d.get("intensity"))
+        if d.get("range") is not None:
+            c.factor(f"{w}.range", d["range"], 1e-30)
+        if d["type"] == "spot":
+            spot = d.get("spot")
+            if not isinstance(spot, dict):
+                raise c.fail(f"{w}.spot", "a spot light needs a spot object")
+            c.factor(f"{w}.spot.innerConeAngle", spot.get("innerConeAngle"), 0, math.pi / 2)
+            c.factor(f"{w}.spot.outerConeAngle", spot.get("outerConeAngle"), 0, math.pi / 2)
+            inner, outer = spot.get("innerConeAngle", 0.0), spot.get("outerConeAngle", math.pi / 4)
+            if not inner < outer:
+                raise c.fail(f"{w}.spot", f"innerConeAngle ({inner}) must be less than outerConeAngle ({outer})")
+    for i, node in enumerate(doc.nodes or []):
+        ref = (node.extensions or {}).get("KHR_lights_punctual") if isinstance(node.extensions, dict) else None
+        if ref is None:
+            continue
+        index = ref.get("light") if isinstance(ref, dict) else None
+        if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(lights):
+            raise c.fail(f"nodes[{i}].extensions.KHR_lights_punctual.light",
+                         f"light {index!r} does not exist ({len(lights)} in the file)")

@@ -9,6 +9,7 @@ pixel stage unpacks the map, rebuilds the frame and lights with the same equatio
 from __future__ import annotations
 
 import functools
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -132,6 +133,9 @@ class Renderer:
         self._targets: dict[tuple, Any] = {}  # (size, samples, dtype) -> framebuffers, kept between frames
         self._environments: dict[int, Any] = {}  # id(source) -> (source, Prefiltered, texture)
         self._lut = None
+        #: seconds of the last frame's stages: "draw" (commands issued), "finish" (the GPU or llvmpipe
+        #: completing them), "resolve" (the multisample resolve), "read" (the copy to NumPy)
+        self.timings: dict[str, float] = {}
 
     @property
     def info(self) -> str:
@@ -252,10 +256,10 @@ class Renderer:
         pre = source if isinstance(source, Prefiltered) else prefilter(
             studio_environment() if source is None else np.asarray(source))
         h, w, _ = pre.levels[0].shape
-        tex = self.ctx.texture((w, h), 3, pre.levels[0].astype("f4").tobytes(), dtype="f4")
+        tex = self.ctx.texture((w, h), 4, _rgba16f(pre.levels[0]), dtype="f2")
         tex.build_mipmaps(0, len(pre.levels) - 1)
         for k, level in enumerate(pre.levels[1:], start=1):
-            tex.write(np.ascontiguousarray(level, "f4").tobytes(), level=k)
+            tex.write(_rgba16f(level), level=k)
         tex.repeat_x, tex.repeat_y = True, False
         tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
         for old in [k for k, e in self._environments.items() if e[0] is not source]:  # keep one
@@ -327,6 +331,7 @@ class Renderer:
             bg = (*(float(c) for c in srgb_to_linear(np.asarray(s.background))), 0.0)
         fbo.clear(*bg, depth=1.0)
         self.ctx.enable(moderngl.DEPTH_TEST)
+        t0 = time.perf_counter()
         for inst, blend in self._draw_order(scene, view, s):
             if blend:
                 self.ctx.enable(moderngl.BLEND)
@@ -337,15 +342,23 @@ class Renderer:
         fbo.depth_mask = True
         self.ctx.disable(moderngl.BLEND)
         self.ctx.disable(moderngl.CULL_FACE)
+        t1 = time.perf_counter()
+        self.ctx.finish()
+        t2 = time.perf_counter()
         source = fbo
         if resolved is not None:
             self.ctx.copy_framebuffer(resolved, fbo)
+            self.ctx.finish()
             source = resolved
+        t3 = time.perf_counter()
         if floats:
             raw = np.frombuffer(source.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1].copy()
-            return RenderResult(raw, raw[..., 3] != 0)
-        raw8 = np.frombuffer(source.read(components=4), np.uint8).reshape(h, w, 4)[::-1].copy()
-        return RenderResult(raw8, raw8[..., 3] > 0)
+            result = RenderResult(raw, raw[..., 3] != 0)
+        else:
+            raw8 = np.frombuffer(source.read(components=4), np.uint8).reshape(h, w, 4)[::-1].copy()
+            result = RenderResult(raw8, raw8[..., 3] > 0)
+        self.timings = {"draw": t1 - t0, "finish": t2 - t1, "resolve": t3 - t2, "read": time.perf_counter() - t3}
+        return result
 
     def _draw_order(self, scene: Scene, view: NDArray, s: RenderSettings) -> list[tuple[Any, bool]]:
         """Opaque and masked instances first, then blended ones from far to near (by their boxes' centres)."""
@@ -508,3 +521,10 @@ def _studio():
     from ..environment import prefilter, studio_environment
 
     return prefilter(studio_environment(), name="studio")
+
+
+def _rgba16f(rgb: NDArray) -> bytes:
+    """Half-float RGBA texels (the environment's radiance; half floats sample faster than RGB32F on llvmpipe)."""
+    out = np.ones((*rgb.shape[:2], 4), np.float16)
+    out[..., :3] = np.minimum(rgb, 65000.0)
+    return out.tobytes()
