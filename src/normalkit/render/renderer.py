@@ -139,7 +139,8 @@ class Renderer:
 
     @property
     def info(self) -> str:
-        return f"{self.ctx.info['GL_RENDERER']} / OpenGL {self.ctx.info['GL_VERSION']}"
+        with self.ctx:
+            return f"{self.ctx.info['GL_RENDERER']} / OpenGL {self.ctx.info['GL_VERSION']}"
 
     # ------------------------------------------------------------ resources
     def _forget(self, scene: Scene | None) -> None:

@@ -7,9 +7,27 @@ uniform vec3 u_env_sh[9];          // irradiance / pi, ready to dot with the SH 
 uniform float u_env_max_lod;
 uniform float u_env_intensity;
 
-// Equirectangular lookup: +Y up, u = 0.5 at -Z, growing toward +X; v = 0 at the zenith.
+// Equirectangular lookup: +Y up, u = 0.5 at -Z, growing toward +X; v = 0 at the zenith. atan and acos by
+// polynomials (errors below 2.1e-4 and 7e-5 rad, under a hundredth of a texel of the 256 x 128 level 0): on
+// llvmpipe the library versions cost about a tenth of the environment's share of a frame.
+float atan_fast(float y, float x) {
+    float ax = abs(x), ay = abs(y);
+    float a = min(ax, ay) / max(max(ax, ay), 1e-30);
+    float s = a * a;
+    float r = ((((-0.0464964749 * s + 0.15931422) * s - 0.327622764) * s) * a + a);
+    r = ay > ax ? 0.5 * PI - r : r;
+    r = x < 0.0 ? PI - r : r;
+    return y < 0.0 ? -r : r;
+}
+
+float acos_fast(float x) {  // Abramowitz & Stegun 4.4.45
+    float ax = min(abs(x), 1.0);
+    float r = sqrt(1.0 - ax) * (((-0.0187293 * ax + 0.0742610) * ax - 0.2121144) * ax + 1.5707288);
+    return x < 0.0 ? PI - r : r;
+}
+
 vec2 equirect_uv(vec3 d) {
-    return vec2(0.5 + atan(d.x, -d.z) * (0.5 / PI), acos(clamp(d.y, -1.0, 1.0)) / PI);
+    return vec2(0.5 + atan_fast(d.x, -d.z) * (0.5 / PI), acos_fast(d.y) / PI);
 }
 
 vec3 sh_irradiance(vec3 n) {
