@@ -316,7 +316,7 @@ def _mesh(payload):
                 tangents=arr("tangent", "<f4", 4), faces=arr("index", "<u4", 3).astype(np.int64), material=0)
 
 
-def _moderngl_frame(session, mesh) -> np.ndarray:
+def _moderngl_frame(session, mesh, *, pbr: dict | None = None) -> np.ndarray:
     """The same scene through `normalkit render`'s renderer: the mesh the page drew, its textures, camera, light."""
     pytest.importorskip("moderngl")
     from normalkit.render import Camera, Light, Renderer, RenderSettings
@@ -331,11 +331,16 @@ def _moderngl_frame(session, mesh) -> np.ndarray:
     la, le = np.radians(-40), np.radians(40)
     light = (np.sin(la) * np.cos(le), np.sin(le), np.cos(la) * np.cos(le))
     uv = TextureRef(0, uv_scale=(2.0, 2.0))
-    mat = Material(base_color_texture=uv, normal_texture=TextureRef(1, uv_scale=(2.0, 2.0)))
+    mat = Material(base_color_texture=uv, normal_texture=TextureRef(1, uv_scale=(2.0, 2.0)), **(pbr or {}))
     scene = Scene(instances=[Instance(mesh, np.eye(4))], materials=[mat],
                   images=[ImageData(b"", "", "albedo", albedo), ImageData(b"", "", "normal", nmap)])
     settings = RenderSettings(size=(320, 240), camera=Camera(eye=eye, target=(0, 0, 0), fov=40.0),
                               lights=[Light(vector=light)], samples=1)
+    if pbr is not None:  # the studio's PBR view: its slider's 1 is the default key light, the studio environment
+        from normalkit.render import default_lights
+
+        settings.shading = "pbr"
+        settings.lights = [Light(vector=light, intensity=default_lights("pbr")[0].intensity)]
     return Renderer().render(scene, settings).pixels
 
 
@@ -359,6 +364,19 @@ def test_the_webgl2_render_agrees_with_normalkit_render(page, server):
     assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
     covered, mean, within = _compare(ref, _browser_frame(page, yFlip=True))  # green flipped: the check fails
     assert mean > 2.0 or within < 0.99, (mean, within)
+    assert page.problems == []
+
+
+def test_the_webgl2_pbr_render_agrees_with_normalkit_render(page, server):
+    """The same chunk files (brdf, ibl, tonemap) in the browser: PBR with the studio environment."""
+    _use_rocks(page)
+    sphere = _mesh(page.evaluate("fetch('/api/mesh/sphere').then(r => r.json())"))
+    ref = _moderngl_frame(server[1], sphere, pbr={"metallic": 0.6, "roughness": 0.35})
+    got = _browser_frame(page, lighting="pbr", metallic=0.6, roughness=0.35)
+    covered, mean, within = _compare(ref, got)
+    assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
+    phong = _moderngl_frame(server[1], sphere)  # and it is not the Blinn-Phong picture
+    assert _compare(phong, got)[1] > 4.0
     assert page.problems == []
 
 

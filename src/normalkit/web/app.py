@@ -173,6 +173,28 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
             raise NormalkitError("defines: expected upper-case names")
         return Response(webgl_source(name, words), media_type="text/plain")
 
+    @app.get("/api/environment")
+    def environment():
+        """The PBR path's built-in studio environment as the renderer uploads it: half-float RGBA levels
+        (roughness k / 4), the SH irradiance and the split-sum table (half-float RG), base64."""
+        import base64
+
+        from ..pbr import brdf_lut
+        from ..render.renderer import PBR_KEY_LUX, _studio
+
+        pre = _studio()
+
+        def half(a: np.ndarray, channels: int) -> str:
+            out = np.ones((*a.shape[:2], channels), np.float16)
+            out[..., : a.shape[2]] = np.minimum(a, 65000.0)
+            return base64.b64encode(out.tobytes()).decode()
+
+        lut = brdf_lut()
+        return {"levels": [{"width": int(lv.shape[1]), "height": int(lv.shape[0]), "data": half(lv, 4)}
+                           for lv in pre.levels],
+                "sh": pre.sh.astype(float).reshape(-1).tolist(),
+                "lut": {"size": int(lut.shape[0]), "data": half(lut, 2)}, "key_lux": PBR_KEY_LUX}
+
     @app.get("/api/state")
     def state():
         """Images (id, name, size), the generate options' defaults and choices, the formats."""

@@ -197,7 +197,8 @@ function settings() {
   return { eye, target: t, fov: camera.fov, lights: [{ position: [...lightVector(), 0], color: [k, k, k] }],
            ambient: 0.05, specular: Number($("specular").value), shininess: 48, shading: $("shading").value,
            frame: $("frame").value, debug: $("debug").value, uvScale: [uv, uv], yFlip: $("y").value === "directx",
-           ignoreW: $("ignore_w").checked, ...window.studio.overrides };
+           ignoreW: $("ignore_w").checked, lighting: $("lighting").value, metallic: Number($("metallic").value),
+           roughness: Number($("roughness").value), ...window.studio.overrides };
 }
 
 async function draw() {
@@ -223,10 +224,17 @@ async function draw3d() {
     $("gl_caption").textContent = "Left of the wipe: the plane lit with its surface normal only. Right: with the map. Drag the light with alt-drag or the sliders.";
   } else {
     await viewer.draw(s);
-    $("gl_caption").textContent = `${viewer.mesh.name}: ${viewer.mesh.triangles} triangles, ${s.shading}, frame ${s.frame}` +
+    const lit = s.lighting === "pbr" ? `PBR (metallic ${s.metallic}, roughness ${s.roughness}, studio environment)` : "Blinn-Phong";
+    $("gl_caption").textContent = `${viewer.mesh.name}: ${viewer.mesh.triangles} triangles, ${lit}, ${s.shading}, frame ${s.frame}` +
       (s.debug ? `, showing ${$("debug").selectedOptions[0].textContent}` : "") + (s.ignoreW ? ", w ignored" : "");
   }
   document.body.dataset.drawn = String(Number(document.body.dataset.drawn || 0) + 1);
+}
+
+function lightingControls() {  // the sliders that mean something for the chosen lighting
+  const pbr = $("lighting").value === "pbr";
+  $("specular").disabled = pbr;
+  $("metallic").disabled = $("roughness").disabled = !pbr;
 }
 
 async function loadMesh(name) {
@@ -311,7 +319,8 @@ function wire() {
   });
   for (const b of document.querySelectorAll('[role="tab"]')) b.addEventListener("click", () => setView(b.dataset.view));
   for (const id of ["shading", "frame", "debug", "uv_scale", "elevation", "azimuth", "intensity", "specular",
-                    "ignore_w", "wipe"]) $(id).addEventListener("input", () => draw());
+                    "ignore_w", "wipe", "lighting", "metallic", "roughness"]) $(id).addEventListener("input", () => draw());
+  $("lighting").addEventListener("input", lightingControls);
   $("mesh").addEventListener("change", () => loadMesh($("mesh").value));
   $("mesh_file").addEventListener("change", async () => {
     const f = $("mesh_file").files[0];
@@ -433,6 +442,10 @@ async function main() {
   setUp();
   wire();
   try { viewer = new Viewer($("gl")); } catch (e) { say(e.message, true); }
+  if (viewer) {
+    try { viewer.setEnvironment(await (await api("/api/environment")).json()); } catch (e) { say(`environment: ${e.message}`, true); }
+  }
+  lightingControls();
   await setView("3d");
   await refresh();
   document.body.dataset.ready = "1";

@@ -148,8 +148,34 @@ export class Viewer {
     this.textures[kind] = t;
   }
 
+  // The PBR path's environment (GET /api/environment): Renderer._environment and _brdf_lut, as half floats.
+  setEnvironment(payload) {
+    const gl = this.gl;
+    const half = (b64) => decode(b64, Uint16Array);
+    const env = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_2D, env);
+    payload.levels.forEach((lv, k) => gl.texImage2D(gl.TEXTURE_2D, k, gl.RGBA16F, lv.width, lv.height, 0, gl.RGBA,
+                                                     gl.HALF_FLOAT, half(lv.data)));
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAX_LEVEL, payload.levels.length - 1);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.REPEAT);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
+    const lut = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_2D, lut);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RG16F, payload.lut.size, payload.lut.size, 0, gl.RG, gl.HALF_FLOAT,
+                  half(payload.lut.data));
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
+    this.environment = { env, lut, sh: new Float32Array(payload.sh), maxLod: payload.levels.length - 1,
+                         keyLux: payload.key_lux };
+  }
+
   // One frame. s: {eye, target, fov, lights: [{position: [x,y,z,w], color: [r,g,b]}], ambient, specular,
-  // shininess, shading, frame, debug, uvScale, yFlip, ignoreW, scissor: [x0, x1] in [0, 1] (optional)}
+  // shininess, shading, frame, debug, uvScale, yFlip, ignoreW, scissor: [x0, x1] in [0, 1] (optional),
+  // lighting: "phong" | "pbr", metallic, roughness (pbr: the studio environment, neutral tone mapping)}
   async draw(s, { clear = true } = {}) {
     const gl = this.gl;
     if (!this.mesh) return;
@@ -160,6 +186,11 @@ export class Viewer {
     if (s.frame === "orthonormal") defines.push("FRAME_ORTHONORMAL");
     if (s.shading !== "normal-mapped") defines.push("NORMALS_" + s.shading.toUpperCase().replace("-", "_"));
     if (s.debug) defines.push(s.debug, "AOV_AS_COLOR");
+    const pbr = s.lighting === "pbr" && !s.debug;
+    if (pbr) {
+      defines.push("LIGHTING_PBR", "TONEMAP_NEUTRAL");
+      if (this.environment) defines.push("HAS_ENVIRONMENT");
+    }
     const p = await this.program(defines);
     const w = this.canvas.width, h = this.canvas.height;
     gl.viewport(0, 0, w, h);
@@ -192,10 +223,25 @@ export class Viewer {
     gl.uniform3fv(u("u_ambient"), [s.ambient, s.ambient, s.ambient]);
     gl.uniform1f(u("u_specular"), s.specular);
     gl.uniform1f(u("u_shininess"), s.shininess);
-    gl.uniform1f(u("u_exposure"), 1);  // tonemap.glsl: no exposure change, no tone mapping (the lecture's path)
+    gl.uniform1f(u("u_exposure"), 1);  // tonemap.glsl: no exposure change
+    gl.uniform1f(u("u_metallic"), s.metallic ?? 0);
+    gl.uniform1f(u("u_roughness"), s.roughness ?? 0.5);
+    if (pbr && this.environment) {
+      const e = this.environment;
+      gl.activeTexture(gl.TEXTURE5);
+      gl.bindTexture(gl.TEXTURE_2D, e.env);
+      gl.uniform1i(u("u_env_specular"), 5);
+      gl.activeTexture(gl.TEXTURE6);
+      gl.bindTexture(gl.TEXTURE_2D, e.lut);
+      gl.uniform1i(u("u_brdf_lut"), 6);
+      gl.uniform3fv(u("u_env_sh"), e.sh);
+      gl.uniform1f(u("u_env_max_lod"), e.maxLod);
+      gl.uniform1f(u("u_env_intensity"), 1);
+    }
     gl.uniform1i(u("u_light_count"), s.lights.length);
     const pos = new Float32Array(32), col = new Float32Array(24);
-    s.lights.forEach((l, i) => { pos.set(l.position, i * 4); col.set(l.color, i * 3); });
+    const lux = pbr && this.environment ? this.environment.keyLux : 1;  // the slider is relative to the default light
+    s.lights.forEach((l, i) => { pos.set(l.position, i * 4); col.set(l.color.map((c) => c * lux), i * 3); });
     gl.uniform4fv(u("u_light_position"), pos);
     gl.uniform3fv(u("u_light_color"), col);
     if (this.textures.normal) {
