@@ -23,9 +23,14 @@ import numpy as np
 from normalkit.codec import encode
 from normalkit.generate import normals_from_height
 from normalkit.mesh import uv_sphere
-from normalkit.scene import ImageData, Instance, Light, Material, Scene, TextureRef
+from normalkit.scene import ImageData, Instance, Material, Scene, TextureRef
 from normalkit.tangents import compute_tangents
 from normalkit.textures import value_noise
+
+try:
+    from normalkit.scene import Light
+except ImportError:  # normalkit before 2026-12-15 (for a before/after run of the Phong frame)
+    from normalkit.render import Light
 
 LIGHT = (-0.5, 0.6, 0.8)
 
@@ -94,7 +99,10 @@ def main() -> None:
     }
     runs = {name: (lambda s=s: r.render(scene, s)) for name, s in configs.items()}
     if not a.no_pygfx:
-        runs["pygfx 0.17"] = pygfx_frame(mesh, albedo, normal, a.size)
+        try:
+            runs["pygfx 0.17"] = pygfx_frame(mesh, albedo, normal, a.size)
+        except ImportError as exc:
+            print(f"pygfx not measured ({exc}): pip install pygfx==0.17.0; apt-get install mesa-vulkan-drivers")
     times: dict[str, list[float]] = {k: [] for k in runs}
     stages: dict[str, list[dict[str, float]]] = {k: [] for k in configs}
     for fn in runs.values():  # warm-up: programs, uploads, the environment's prefiltering

@@ -34,8 +34,34 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as d:
         run_demo(Path(d), size=512)
-        for name in ("sphere_flat_vs_mapped.png", "bake_high_vs_low.png"):
+        for name in ("sphere_flat_vs_mapped.png", "bake_high_vs_low.png", "pbr_metallic_roughness.png"):
             shutil.copyfile(Path(d) / name, OUT / name)
+    helmet()
+
+
+def helmet() -> None:
+    """DamagedHelmet (theblueturtle_, CC BY-NC 4.0, Khronos sample models) as `normalkit render` draws it,
+    Blinn-Phong beside PBR. Needs ../shared/assets (or $NORMALKIT_ASSETS); skipped without it."""
+    import os
+
+    from normalkit.cli.render import load_render_scene
+    from normalkit.demo import _label, _side_by_side
+    from normalkit.render import Camera, Renderer, RenderSettings
+
+    root = Path(os.environ.get("NORMALKIT_ASSETS") or Path(__file__).resolve().parents[2] / "shared" / "assets")
+    path = root / "gltf" / "DamagedHelmet.glb"
+    if not path.is_file():
+        print(f"skipped the helmet figure: {path} not found")
+        return
+    scene, _ = load_render_scene(str(path))
+    r = Renderer()
+    cam = Camera(eye=(1.2, 0.5, 3.3), target=(0.0, 0.0, 0.0))
+    shots = [r.render(scene, RenderSettings(size=(420, 420), camera=cam, shading=sh)).pixels for sh in ("phong", "pbr")]
+    write_image(OUT / "helmet_phong_vs_pbr.png", _side_by_side(
+        _label(shots[0], "--shading phong: the lecture's lighting, metal and roughness ignored"),
+        _label(shots[1], "--shading pbr (the default for glTF): metal, roughness, emission, occlusion")),
+        compression=9, overwrite=True)
+    r.release()
 
 
 if __name__ == "__main__":

@@ -153,6 +153,8 @@ def test_default_light_does_not_clip_white(renderer, metallic):
     res = renderer.render(sc, render.RenderSettings(size=(160, 160), shading="pbr"))
     rgb = res.pixels[res.mask][:, :3]
     assert rgb.max() < 250 and rgb.mean() > 90
+    phong = renderer.render(sc, render.RenderSettings(size=(160, 160), shading="phong"))
+    assert (phong.pixels[phong.mask][:, :3].max(1) >= 250).mean() > 0.1  # the check can fail: Phong's white clips
 
 
 # ------------------------------------------------------------------ material features, where the material says

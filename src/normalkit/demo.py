@@ -49,6 +49,26 @@ def _side_by_side(*panels: np.ndarray) -> np.ndarray:
     return np.concatenate(padded, axis=1)[:, :-4]
 
 
+def _pbr_grid(renderer, cell: int = 128) -> np.ndarray:
+    """5 x 5 spheres: metallic (rows) x roughness (columns), each drawn on its own."""
+    from .mesh import uv_sphere
+    from .render import Camera, RenderSettings
+    from .scene import Instance, Material, Scene
+
+    mesh = uv_sphere(48, 96).with_(material=0)
+    rows = []
+    for i in range(5):
+        row = []
+        for j in range(5):
+            sc = Scene(instances=[Instance(mesh, np.eye(4))],
+                       materials=[Material(base_color=(0.9, 0.45, 0.2, 1.0), metallic=i / 4, roughness=j / 4)])
+            s = RenderSettings(size=(cell, cell), camera=Camera(eye=(0.0, 0.0, 3.4), fov=40.0), shading="pbr",
+                               background=(0.1, 0.1, 0.1))
+            row.append(renderer.render(sc, s).pixels[..., :3])
+        rows.append(np.concatenate(row, axis=1))
+    return np.concatenate(rows, axis=0)
+
+
 def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> Path:
     """Make every figure in ``out_dir`` (created if needed); returns the path of ``index.html``."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -187,6 +207,20 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
          "of a panel of many triangles, baked into the normal map of two (middle), shade like the original (left).")
     figures.append(("Making normal maps", "panel_baked_normal.png",
                     f"The baked tangent-space map ({size}x{size}, {baked.report.misses} misses)."))
+
+    # -------------------------------------------------------------- physically based shading
+    say("metallic x roughness, and the rocks under both lighting models")
+    save("pbr_metallic_roughness.png", _pbr_grid(r), "Physically based shading",
+         "glTF's metallic-roughness model (--shading pbr): metallic 0 to 1 from top to bottom, roughness 0 to 1 "
+         "from left to right, one key light and the built-in studio environment, neutral tone mapping.")
+    rocks_phong = shot(sphere, "rocks-sphere", w=360, h=300)
+    for mat in sphere.materials:
+        mat.metallic, mat.roughness = 0.0, 0.55
+    rocks_pbr = shot(sphere, "rocks-sphere", w=360, h=300, shading="pbr", lights=None)
+    save("rocks_phong_vs_pbr.png", _side_by_side(_label(rocks_phong, "Blinn-Phong (the lecture's)"),
+                                                 _label(rocks_pbr, "PBR: metallic 0, roughness 0.55")),
+         "Physically based shading", "The same normal map under both lighting models: the lecture's Blinn-Phong "
+         "with one light, and metallic-roughness with the default key light and the studio environment.")
 
     # -------------------------------------------------------------- contact sheet
     index = out_dir / "index.html"
