@@ -432,6 +432,34 @@ def test_environment_hdr_files(tmp_path):
         read_environment(tmp_path / "junk.hdr")
 
 
+@pytest.mark.parametrize("shape", [(24, 48), (300, 600)])
+def test_environments_of_any_size_prefilter_to_the_same_chain(shape):
+    """Level sizes are fixed (256 x 128 halving), whatever the map's size; a uniform map stays uniform."""
+    from normalkit.environment import BASE_SIZE, LEVELS
+
+    pre = prefilter(np.full((*shape, 3), 0.5, np.float32), cache=False)
+    assert [lv.shape[:2] for lv in pre.levels] == [(BASE_SIZE[1] >> k, BASE_SIZE[0] >> k) for k in range(LEVELS)]
+    for lv in pre.levels:
+        np.testing.assert_allclose(lv, 0.5, rtol=1e-5)
+    assert pre.sh[0] * 0.282095 == pytest.approx(0.5, rel=1e-4)
+
+
+@pytest.mark.parametrize("normals", render.NORMALS)
+def test_both_lighting_models_share_the_normal(renderer, normals):
+    """flat, vertex, world-space and mapped normals are the same in both paths; only the lighting differs."""
+    from normalkit import scenes
+
+    sc = scenes.builtin("rocks-sphere")
+    cam = render.Camera(eye=(0.0, 0.3, 3.2))
+    a = renderer.render(sc, render.RenderSettings(size=(96, 96), camera=cam, normals=normals, aov="normal"))
+    b = renderer.render(sc, render.RenderSettings(size=(96, 96), camera=cam, normals=normals, aov="normal",
+                                                  shading="pbr"))
+    assert np.array_equal(a.pixels, b.pixels)
+    phong = renderer.render(sc, render.RenderSettings(size=(96, 96), camera=cam, normals=normals)).pixels
+    pbr_ = renderer.render(sc, render.RenderSettings(size=(96, 96), camera=cam, normals=normals, shading="pbr")).pixels
+    assert np.abs(phong.astype(int) - pbr_.astype(int)).mean() > 2
+
+
 def test_prefiltering_is_cached_on_disk(tmp_path, monkeypatch):
     from normalkit import environment
 

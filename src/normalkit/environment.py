@@ -131,8 +131,11 @@ def prefilter(radiance: NDArray, *, name: str = "", cache: bool = True) -> Prefi
         except Exception:  # a damaged cache file is made again
             pass
     w0, h0 = BASE_SIZE
-    base = _downsample(a.astype(np.float64), w0, h0) if a.shape[0] >= h0 else np.repeat(
-        np.repeat(a.astype(np.float64), h0 // a.shape[0] or 1, 0), w0 // a.shape[1] or 1, 1)
+    if a.shape[0] >= h0:
+        base = _downsample(a.astype(np.float64), w0, h0)
+    else:  # a small map: nearest texel up to level 0's size
+        rows, cols = np.arange(h0) * a.shape[0] // h0, np.arange(w0) * a.shape[1] // w0
+        base = a.astype(np.float64)[rows][:, cols]
     d, solid = directions(*base.shape[:2])
     sh = np.einsum("hwk,hwc,hw->kc", _sh9(d), base, solid)  # L_lm
     band = np.array([np.pi] + [2 * np.pi / 3] * 3 + [np.pi / 4] * 5)  # convolution with the clamped cosine
