@@ -25,7 +25,7 @@ def renderer():
 
 @pytest.fixture(scope="module")
 def furnace():
-    return prefilter(uniform_environment(1.0), name="furnace", cache=False)
+    return prefilter(uniform_environment(1.0), name="furnace")
 
 
 def _sphere(material: Material, **kw) -> Scene:
@@ -437,7 +437,7 @@ def test_environments_of_any_size_prefilter_to_the_same_chain(shape):
     """Level sizes are fixed (256 x 128 halving), whatever the map's size; a uniform map stays uniform."""
     from normalkit.environment import BASE_SIZE, LEVELS
 
-    pre = prefilter(np.full((*shape, 3), 0.5, np.float32), cache=False)
+    pre = prefilter(np.full((*shape, 3), 0.5, np.float32))
     assert [lv.shape[:2] for lv in pre.levels] == [(BASE_SIZE[1] >> k, BASE_SIZE[0] >> k) for k in range(LEVELS)]
     for lv in pre.levels:
         np.testing.assert_allclose(lv, 0.5, rtol=1e-5)
@@ -460,17 +460,31 @@ def test_both_lighting_models_share_the_normal(renderer, normals):
     assert np.abs(phong.astype(int) - pbr_.astype(int)).mean() > 2
 
 
-def test_prefiltering_is_cached_on_disk(tmp_path, monkeypatch):
+def test_prefiltering_by_fft_is_the_direct_sum():
+    """Each prefiltered texel is the sum over every source texel of L D(h) n.l dw (normalised): the FFT route
+    against that double sum written out, on a random map."""
+    from normalkit.environment import _prefilter_level, directions
+
+    rng = np.random.default_rng(5)
+    src = rng.random((32, 64, 3)) * 3
+    for width, height, rough in ((32, 16, 0.25), (16, 8, 0.75), (64, 32, 0.5)):
+        ld, lw = directions(32, 64)
+        nd, _ = directions(height, width)
+        c = nd.reshape(-1, 3) @ ld.reshape(-1, 3).T
+        alpha = max(rough, pbr.MIN_ROUGHNESS) ** 2
+        w = np.where(c > 0, pbr.d_ggx(alpha, np.sqrt((1 + c) / 2)) * c, 0.0) * lw.reshape(-1)
+        want = (w @ src.reshape(-1, 3)) / w.sum(1, keepdims=True)
+        np.testing.assert_allclose(_prefilter_level(src, width, height, rough).reshape(-1, 3), want, rtol=1e-10)
+
+
+def test_an_environment_is_prefiltered_once_per_renderer(renderer, monkeypatch):
     from normalkit import environment
 
-    monkeypatch.setenv("NORMALKIT_CACHE", str(tmp_path))
+    calls = []
+    real = environment.prefilter
+    monkeypatch.setattr(environment, "prefilter", lambda *a, **k: calls.append(1) or real(*a, **k))
     env = environment.studio_environment(64)
-    first = environment.prefilter(env)
-    files = list((tmp_path / "environments").glob("*.npz"))
-    assert len(files) == 1
-    again = environment.prefilter(env)
-    for a, b in zip(first.levels, again.levels, strict=True):
-        assert np.array_equal(a, b)
-    files[0].write_bytes(b"damaged")  # a damaged cache file is made again
-    third = environment.prefilter(env)
-    assert np.array_equal(third.sh, first.sh)
+    sc = _sphere(Material(metallic=1.0, roughness=0.2))
+    for _ in range(3):
+        renderer.render(sc, _settings(environment=env))
+    assert len(calls) == 1

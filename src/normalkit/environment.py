@@ -2,18 +2,18 @@
 
 An environment is a (H, W, 3) float32 linear radiance map in equirectangular layout (+Y up; the image's
 middle column looks down -Z, its top row at the zenith; the renderer's ``ibl.glsl`` reads it the same way).
-:func:`prefilter` turns it into what the shader samples, and caches that on disk by the map's hash:
+:func:`prefilter` turns it into what the shader samples (the renderer does it once per environment):
 
 * 9 spherical-harmonic coefficients of its irradiance (Ramamoorthi & Hanrahan 2001), for the diffuse lobe;
 * a chain of GGX-prefiltered maps, level k for roughness k / (levels - 1), each half the size of the one
   before (level 0 is the map itself at 256 x 128), for the specular lobe. Each texel integrates the
-  map's radiance weighted by D(h) n.l with v = n (Karis 2013's assumption), by brute force over the map's
-  texels with their solid angles: no sampling noise, the same numbers each time.
+  map's radiance weighted by D(h) n.l with v = n (Karis 2013's assumption) over every texel of the map with
+  its solid angle: no sampling noise. Done as circular convolutions along the azimuth (FFT), all five levels
+  take about 0.1 s, so nothing is cached on disk.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +27,6 @@ from .pbr import MIN_ROUGHNESS, d_ggx
 BASE_SIZE = (256, 128)  #: (width, height) of level 0
 LEVELS = 5  #: roughness 0, 0.25, 0.5, 0.75, 1
 ENV_SUFFIXES = (".hdr", ".exr")
-_VERSION = 1  # bump when the prefiltering changes: old cache files are then ignored
 
 
 @dataclass
@@ -94,42 +93,42 @@ def _sh9(d: NDArray) -> NDArray:
 
 
 def _prefilter_level(src: NDArray, width: int, height: int, roughness: float) -> NDArray:
-    """GGX-prefiltered radiance at (height, width): sum of L D(h) n.l dw over sum of D(h) n.l dw, v = n."""
-    ld, lw = directions(*src.shape[:2])
-    ld, lw, rad = ld.reshape(-1, 3), lw.reshape(-1), src.reshape(-1, 3).astype(np.float64)
-    nd, _ = directions(height, width)
-    nd = nd.reshape(-1, 3)
+    """GGX-prefiltered radiance at (height, width): sum of L D(h) n.l dw over sum of D(h) n.l dw, v = n.
+
+    The weight depends on n.l alone, and n.l between an output row and a source row depends on the azimuth
+    difference alone, so each (output row, source row) pair is a circular convolution along the azimuth: done by
+    FFT, it is the same sum as the brute-force one over every pair of texels, in milliseconds.
+    """
+    hs, ws, _ = src.shape
+    if ws % width:
+        raise NormalkitError(f"prefilter: source width {ws} is not a multiple of {width}")
+    r = ws // width
+    theta_n = (np.arange(height) + 0.5) / height * np.pi
+    theta_s = (np.arange(hs) + 0.5) / hs * np.pi
+    # output column c looks at azimuth 2 pi ((c + 0.5) / width - 0.5); source column m at 2 pi ((m + 0.5) / ws - 0.5):
+    # their difference is 2 pi (q + (r - 1) / 2) / ws with q = r c - m
+    dphi = 2 * np.pi * (np.arange(ws) + (r - 1) / 2) / ws
+    cos_nl = (np.sin(theta_n)[:, None, None] * np.sin(theta_s)[None, :, None] * np.cos(dphi)[None, None, :]
+              + np.cos(theta_n)[:, None, None] * np.cos(theta_s)[None, :, None])  # (height, hs, ws)
     alpha = max(roughness, MIN_ROUGHNESS) ** 2
-    out = np.empty((len(nd), 3))
-    for start in range(0, len(nd), 512):
-        c = nd[start:start + 512] @ ld.T  # n.l
-        w = np.where(c > 0, d_ggx(alpha, np.sqrt(np.clip((1 + c) / 2, 0, 1))) * c, 0.0) * lw
-        out[start:start + 512] = (w @ rad) / np.maximum(w.sum(1, keepdims=True), 1e-300)
-    return out.reshape(height, width, 3)
+    solid = np.sin(theta_s) * (np.pi / hs) * (2 * np.pi / ws)
+    w = np.where(cos_nl > 0, d_ggx(alpha, np.sqrt(np.clip((1 + cos_nl) / 2, 0, 1))) * cos_nl, 0.0)
+    w *= solid[None, :, None]
+    spectrum = np.fft.rfft(w, axis=2)  # (height, hs, ws // 2 + 1)
+    radiance = np.fft.rfft(src.astype(np.float64), axis=1)  # (hs, ws // 2 + 1, 3)
+    total = np.einsum("ijk,jkc->ikc", spectrum, radiance)
+    full = np.fft.irfft(total, n=ws, axis=1)  # (height, ws, 3): the convolution at every source column
+    return full[:, ::r] / w.sum((1, 2))[:, None, None]
 
 
-def _cache_dir() -> Path:
-    root = os.environ.get("NORMALKIT_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "normalkit")
-    return Path(root) / "environments"
-
-
-def prefilter(radiance: NDArray, *, name: str = "", cache: bool = True) -> Prefiltered:
-    """Prepare an equirectangular radiance map for the renderer (see the module's notes); cached on disk."""
+def prefilter(radiance: NDArray, *, name: str = "") -> Prefiltered:
+    """Prepare an equirectangular radiance map for the renderer (see the module's notes)."""
     a = np.ascontiguousarray(radiance, np.float32)
     if a.ndim != 3 or a.shape[2] != 3 or a.shape[1] != 2 * a.shape[0] or a.shape[0] < 8:
         raise NormalkitError(f"environment {name}: expected an equirectangular RGB map twice as wide as high "
                              f"(at least 16x8), got shape {a.shape}")
     if not np.isfinite(a).all() or (a < 0).any():
         raise NormalkitError(f"environment {name}: radiance must be finite and >= 0")
-    key = hashlib.sha256(a.tobytes() + repr((a.shape, _VERSION, BASE_SIZE, LEVELS)).encode()).hexdigest()[:32]
-    path = _cache_dir() / f"{key}.npz"
-    if cache and path.is_file():
-        try:
-            with np.load(path) as z:
-                return Prefiltered([z[f"level{k}"] for k in range(LEVELS)], z["sh"], name)
-        except Exception:  # a damaged cache file is made again
-            pass
     w0, h0 = BASE_SIZE
     if a.shape[0] >= h0:
         base = _downsample(a.astype(np.float64), w0, h0)
@@ -141,21 +140,9 @@ def prefilter(radiance: NDArray, *, name: str = "", cache: bool = True) -> Prefi
     band = np.array([np.pi] + [2 * np.pi / 3] * 3 + [np.pi / 4] * 5)  # convolution with the clamped cosine
     sh = sh * band[:, None] / np.pi
     levels = [base]
-    for k in range(1, LEVELS):
-        w, h = max(w0 >> k, 2), max(h0 >> k, 1)
-        src = _downsample(base, max(w * 2, 64), max(h * 2, 32)) if k > 1 else _downsample(base, w0 // 2, h0 // 2)
-        levels.append(_prefilter_level(src, w, h, k / (LEVELS - 1)))
-    out = Prefiltered([lv.astype(np.float32) for lv in levels], sh.astype(np.float32), name)
-    if cache:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
-            arrays: dict[str, NDArray] = {"sh": out.sh, **{f"level{k}": lv for k, lv in enumerate(out.levels)}}
-            np.savez(tmp, **arrays)  # type: ignore[arg-type]
-            os.replace(tmp, path)
-        except OSError:  # a read-only cache only costs time
-            pass
-    return out
+    for k in range(1, LEVELS):  # each level from the full-resolution map
+        levels.append(_prefilter_level(base, max(w0 >> k, 2), max(h0 >> k, 1), k / (LEVELS - 1)))
+    return Prefiltered([lv.astype(np.float32) for lv in levels], sh.astype(np.float32), name)
 
 
 def uniform_environment(radiance: float = 1.0) -> NDArray:
