@@ -134,14 +134,15 @@ def test_white_furnace(renderer, furnace, metallic, roughness):
         assert np.median(rgb) >= 0.3
 
 
-def test_neutral_tone_mapping_is_khronos_pbr_neutral(renderer):
-    """The 8-bit output is sRGB(PBR Neutral(linear)), the NumPy formula of the Khronos reference."""
+@pytest.mark.parametrize("name, curve", [("neutral", pbr.tonemap_neutral), ("aces", pbr.tonemap_aces)])
+def test_tone_mapping_is_the_published_curve(renderer, name, curve):
+    """The 8-bit output is sRGB(curve(linear x 2^EV)): Khronos PBR Neutral, and three.js's ACES fit."""
     sc = _sphere(Material(base_color=(1.0, 0.6, 0.3, 1.0), metallic=0.0, roughness=0.4))
     lights = [Light(vector=tuple(LIGHT_DIR), intensity=6.0)]  # bright: most pixels above the knee
-    lin = renderer.render(sc, _settings(lights=lights))
-    srgb = renderer.render(sc, _settings(lights=lights, output="srgb8"))
+    lin = renderer.render(sc, _settings(lights=lights, exposure=0.5))
+    srgb = renderer.render(sc, _settings(lights=lights, output="srgb8", tone_mapping=name, exposure=0.5))
     sel = lin.mask & srgb.mask
-    want = np.round(linear_to_srgb(pbr.tonemap_neutral(lin.pixels[sel][:, :3])) * 255)
+    want = np.round(linear_to_srgb(curve(lin.pixels[sel][:, :3])) * 255)  # linear output includes the exposure
     assert np.abs(srgb.pixels[sel][:, :3].astype(int) - want).max() <= 1
 
 

@@ -158,7 +158,7 @@ def read_environment(path: str | os.PathLike) -> NDArray:
     if suffix not in ENV_SUFFIXES:
         raise NormalkitError(f"{p}: an environment is an equirectangular .hdr or .exr file")
     if not p.is_file():
-        raise NormalkitError(f"{p}: no such file")
+        raise NormalkitError(f"{p}: {'is a folder, not a file' if p.is_dir() else 'no such file'}")
     from .io.images import _check_size, default_max_pixels
 
     if suffix == ".exr":

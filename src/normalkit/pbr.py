@@ -114,6 +114,15 @@ def tonemap_neutral(c: NDArray) -> NDArray:
     return np.where(peak < start, c, out)
 
 
+def tonemap_aces(c: NDArray) -> NDArray:
+    """three.js's ACESFilmicToneMapping (Stephen Hill's fit of the RRT and ODT, exposure / 0.6), per pixel."""
+    to_ap1 = np.array([[0.59719, 0.35458, 0.04823], [0.07600, 0.90834, 0.01566], [0.02840, 0.13383, 0.83777]])
+    from_ap1 = np.array([[1.60475, -0.53108, -0.07367], [-0.10208, 1.10813, -0.00605], [-0.00327, -0.07276, 1.07602]])
+    v = (np.asarray(c, np.float64) / 0.6) @ to_ap1.T
+    v = (v * (v + 0.0245786) - 0.000090537) / (v * (0.983729 * v + 0.4329510) + 0.238081)
+    return np.clip(v @ from_ap1.T, 0, 1)
+
+
 def directional_albedo(nv: float, base, metallic: float, roughness: float, n_theta: int = 256,
                        n_phi: int = 256) -> NDArray:
     """The fraction of light the BRDF reflects for a view at n.v (both lobes), by quadrature over the
