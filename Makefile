@@ -24,7 +24,7 @@ $(STAMP): pyproject.toml | sysdeps
 	$(BIN)/pip install -q -e '.[all,dev]'
 	@# node tools used as peers by the tests (Khronos glTF validator, MikkTSpace WASM); optional
 	@if command -v npm >/dev/null; then npm install -s --prefix $(VENV)/npm gltf-validator@2.0.0-dev.3.10 \
-		mikktspace@1.1.1 three@0.187.0 ktx-parse@1.1.0 >/dev/null 2>&1 || echo "note: npm tools not installed; their tests will skip"; fi
+		mikktspace@1.1.1 three@0.187.0 ktx-parse@1.1.0 @khronosgroup/gltf-viewer@1.1.0 >/dev/null 2>&1 || echo "note: npm tools not installed; their tests will skip"; fi
 	@# numba compiles the kernels once for this machine (about a minute), so no first run waits for it
 	$(BIN)/normalkit compile
 	@touch $(STAMP)

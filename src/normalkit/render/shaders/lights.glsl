@@ -21,10 +21,9 @@ vec3 incident_light(int i, vec3 p, out vec3 radiance) {
     vec3 l = d * inversesqrt(d2);
     radiance /= d2;  // inverse-square falloff
     float inv_range = u_light_params[i].x;
-    if (inv_range > 0.0) {  // KHR_lights_punctual's window: saturate(1 - (d / range)^4)^2
+    if (inv_range > 0.0) {  // KHR_lights_punctual's recommended window: saturate(1 - (d / range)^4)
         float q = d2 * inv_range * inv_range;
-        float w = clamp(1.0 - q * q, 0.0, 1.0);
-        radiance *= w * w;
+        radiance *= clamp(1.0 - q * q, 0.0, 1.0);
     }
     if (lp.w > 1.5) {
         float t = clamp(dot(u_light_direction[i], -l) * u_light_params[i].y + u_light_params[i].z, 0.0, 1.0);
