@@ -34,6 +34,18 @@ def asset():
     return find
 
 
+@pytest.fixture(scope="module")
+def renderer():
+    """One OpenGL renderer per test module (headless EGL); the module's tests skip without one."""
+    render = pytest.importorskip("normalkit.render")
+    try:
+        r = render.Renderer()
+    except Exception as exc:  # no EGL on this machine
+        pytest.skip(f"no headless OpenGL: {exc}")
+    yield r
+    r.release()
+
+
 @pytest.fixture
 def gegl() -> str:
     exe = shutil.which("gegl")

@@ -14,16 +14,6 @@ render = pytest.importorskip("normalkit.render")
 
 
 @pytest.fixture(scope="module")
-def renderer():
-    try:
-        r = render.Renderer()
-    except Exception as exc:  # no EGL on this machine
-        pytest.skip(f"no headless OpenGL: {exc}")
-    yield r
-    r.release()
-
-
-@pytest.fixture(scope="module")
 def furnace():
     return prefilter(uniform_environment(1.0), name="furnace")
 

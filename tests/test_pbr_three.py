@@ -96,16 +96,6 @@ def khronos(page, folder):
     pg.close()
 
 
-@pytest.fixture(scope="module")
-def renderer():
-    try:
-        r = render.Renderer()
-    except Exception as exc:
-        pytest.skip(f"no headless OpenGL: {exc}")
-    yield r
-    r.release()
-
-
 def _three(page, name: str, camera, *, spec: bool = True) -> np.ndarray:
     from normalkit.io import decode_image_bytes
 
@@ -233,12 +223,15 @@ def with_tangents(folder):
 GRID_CAMERA = render.Camera(eye=(0.0, 0.0, 7.6), target=(0.0, 0.0, 0.0), fov=40.0, near=0.5, far=40.0)
 
 
-def test_sphere_grid_matches_three(page, renderer, sphere_grid):
-    ours = _ours(renderer, sphere_grid, GRID_CAMERA)
-    mean, p99, n = _difference(ours, _three(page, sphere_grid.name, GRID_CAMERA))
-    print(f"sphere grid: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255 over {n} pixels")
+def _agrees(label: str, ours: np.ndarray, theirs: np.ndarray) -> None:
+    mean, p99, n = _difference(ours, theirs)
+    print(f"{label}: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255 over {n} pixels")
     assert n > 20000
     assert mean <= MEAN_LIMIT and p99 <= P99_LIMIT, (mean * 255, p99 * 255)
+
+
+def test_sphere_grid_matches_three(page, renderer, sphere_grid):
+    _agrees("sphere grid", _ours(renderer, sphere_grid, GRID_CAMERA), _three(page, sphere_grid.name, GRID_CAMERA))
 
 
 @pytest.mark.parametrize("name, camera", [
@@ -248,10 +241,7 @@ def test_sphere_grid_matches_three(page, renderer, sphere_grid):
 ])
 def test_published_assets_match_three(page, renderer, asset, with_tangents, name, camera):
     path = with_tangents(asset(name))
-    mean, p99, n = _difference(_ours(renderer, path, camera), _three(page, path.name, camera))
-    print(f"{name}: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255 over {n} pixels")
-    assert n > 20000
-    assert mean <= MEAN_LIMIT and p99 <= P99_LIMIT, (mean * 255, p99 * 255)
+    _agrees(name, _ours(renderer, path, camera), _three(page, path.name, camera))
 
 
 @pytest.mark.parametrize("change", [
@@ -281,11 +271,8 @@ def test_ignoring_w_fails_the_comparison(page, renderer, asset, with_tangents):
 
 
 def test_sphere_grid_matches_the_khronos_sample_renderer(khronos, renderer, sphere_grid_from_005):
-    ours = _ours(renderer, sphere_grid_from_005, GRID_CAMERA)
-    mean, p99, n = _difference(ours, _khronos(khronos, sphere_grid_from_005.name, GRID_CAMERA))
-    print(f"Khronos, sphere grid: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255 over {n} pixels")
-    assert n > 20000
-    assert mean <= MEAN_LIMIT and p99 <= P99_LIMIT, (mean * 255, p99 * 255)
+    _agrees("Khronos, sphere grid", _ours(renderer, sphere_grid_from_005, GRID_CAMERA),
+            _khronos(khronos, sphere_grid_from_005.name, GRID_CAMERA))
 
 
 HELMET_CAMERA = render.Camera(eye=(0.6, 0.5, 3.6), target=(0.0, 0.0, 0.0), fov=40.0, near=0.3, far=30.0)
@@ -305,12 +292,9 @@ def test_mirror_asset_matches_the_khronos_sample_renderer_but_for_the_roughness_
                         lambda name: original(name).replace("#define MIN_ROUGHNESS 0.045", "#define MIN_ROUGHNESS 0.0"))
     floorless = render.Renderer()
     try:
-        mean, p99, n = _difference(_ours(floorless, path, MIRROR_CAMERA), theirs)
+        _agrees("Khronos, NormalTangentMirrorTest without the floor", _ours(floorless, path, MIRROR_CAMERA), theirs)
     finally:
         floorless.release()
-    print(f"Khronos, NormalTangentMirrorTest without the floor: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255")
-    assert n > 20000
-    assert mean <= MEAN_LIMIT and p99 <= P99_LIMIT, (mean * 255, p99 * 255)
 
 
 def test_helmet_against_the_khronos_sample_renderer(khronos, renderer, asset, with_tangents):

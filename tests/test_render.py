@@ -14,16 +14,6 @@ from .render_helpers import cell_pairs, pair_angles, settings
 render = pytest.importorskip("normalkit.render")
 
 
-@pytest.fixture(scope="module")
-def renderer():
-    try:
-        r = render.Renderer()
-    except Exception as exc:  # no EGL on this machine
-        pytest.skip(f"no headless OpenGL: {exc}")
-    yield r
-    r.release()
-
-
 def asset_scene(asset, name):
     from normalkit.io import load_scene
 
