@@ -322,6 +322,43 @@ def test_lights_round_trip_through_gltf(tmp_path):
             assert np.allclose(a.direction, b.direction, atol=1e-6)
 
 
+def test_a_pbr_scene_written_here_passes_the_khronos_validator(tmp_path, gltf_validator):
+    """Every material field, texture transforms, emissive strength, vertex colours and lights, as the validator
+    reads them: no error, no warning (an undeclared extension would be one)."""
+    from normalkit.io.gltf import read_gltf, write_gltf
+
+    q = plane(1, 1)
+    q = q.with_(material=0, colors=np.ones((len(q.positions), 4), np.float32))
+    tex = ImageData(b"", "image/png", "t", np.full((4, 4, 3), 128, np.uint8))
+    moved = TextureRef(0, offset=(0.5, 0.0), rotation=0.3, uv_scale=(2.0, 2.0))
+    mat = Material(base_color_texture=moved, metallic_roughness_texture=TextureRef(0),
+                   occlusion_texture=TextureRef(0, scale=0.5), emissive=(1.0, 0.5, 0.0), emissive_texture=TextureRef(0),
+                   emissive_strength=3.0, alpha_mode="MASK", alpha_cutoff=0.3, metallic=0.2, roughness=0.7)
+    lights = [Light(kind="spot", vector=(0.0, 2.0, 1.0), direction=(0.0, -1.0, 0.0), range=8.0, inner_cone=0.1,
+                    outer_cone=0.4), Light(kind="directional", vector=(0.3, 1.0, 0.2), intensity=3.0)]
+    out = write_gltf(tmp_path / "pbr.glb", Scene(instances=[Instance(q, np.eye(4))], materials=[mat], images=[tex],
+                                                  lights=lights))
+    report = gltf_validator(out)
+    assert report["errors"] == 0 and report["warnings"] == 0, report["messages"][:5]
+    back = read_gltf(out).materials[0]
+    assert back.base_color_texture is not None and back.base_color_texture.rotation == pytest.approx(0.3)
+    assert (back.emissive_strength, back.alpha_mode, back.alpha_cutoff) == (3.0, "MASK", pytest.approx(0.3))
+    assert back.occlusion_texture is not None and back.occlusion_texture.scale == 0.5
+
+
+def test_the_command_line_offers_the_renderers_choices():
+    """--shading, --normals and --tone-mapping are spelled in the CLI (it does not import the renderer at start-up):
+    they must be the renderer's own."""
+    from normalkit.cli import command_parser
+
+    actions = {a.dest: a for a in command_parser("render")._actions}
+    assert tuple(actions["normals"].choices) == render.NORMALS
+    assert tuple(actions["tone_mapping"].choices) == render.TONE_MAPPINGS
+    assert set(actions["aov"].choices) <= set(render.AOVS)
+    for name in render.SHADINGS:
+        assert actions["shading"].type(name) == name
+
+
 def test_meshes_keep_vertex_colours_through_gltf(tmp_path):
     from normalkit.io.gltf import read_gltf, write_gltf
 
@@ -463,7 +500,7 @@ def test_prefiltering_by_fft_is_the_direct_sum():
         nd, _ = directions(height, width)
         c = nd.reshape(-1, 3) @ ld.reshape(-1, 3).T
         alpha = max(rough, pbr.MIN_ROUGHNESS) ** 2
-        w = np.where(c > 0, pbr.d_ggx(alpha, np.sqrt((1 + c) / 2)) * c, 0.0) * lw.reshape(-1)
+        w = np.where(c > 0, pbr.d_ggx(alpha, np.sqrt(np.clip((1 + c) / 2, 0, 1))) * c, 0.0) * lw.reshape(-1)
         want = (w @ src.reshape(-1, 3)) / w.sum(1, keepdims=True)
         np.testing.assert_allclose(_prefilter_level(src, width, height, rough).reshape(-1, 3), want, rtol=1e-10)
 

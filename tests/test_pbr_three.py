@@ -308,8 +308,9 @@ def test_helmet_against_the_khronos_sample_renderer(khronos, renderer, asset, wi
 
 
 def test_three_as_shipped_departs_from_the_specification(page, sphere_grid, renderer):
-    """Measured, for docs/rendering.md: three.js without the two changes, against the same render."""
+    """three.js without the two changes fails the comparison: the changes are needed, not cosmetic (measured for
+    docs/rendering.md)."""
     ours = _ours(renderer, sphere_grid, GRID_CAMERA)
     mean, p99, _ = _difference(ours, _three(page, sphere_grid.name, GRID_CAMERA, spec=False))
     print(f"three.js as shipped vs normalkit: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255")
-    assert mean > 0  # it does differ: its multiple-scattering term brightens rough metals
+    assert mean > MEAN_LIMIT or p99 > P99_LIMIT, (mean * 255, p99 * 255)

@@ -70,20 +70,13 @@ def studio_environment(width: int = 256) -> NDArray:
 
 
 def _downsample(a: NDArray, width: int, height: int) -> NDArray:
-    """Area-average an equirectangular map to (height, width) (whole-number factors)."""
+    """Area-average an equirectangular map down to (height, width): each output texel is the mean of the
+    source texels whose index falls in its span (whole or uneven factors alike)."""
     h, w, _ = a.shape
-    if (h, w) == (height, width):
-        return a
-    if h % height == 0 and w % width == 0:
-        return a.reshape(height, h // height, width, w // width, -1).mean((1, 3))
-    rows = (np.arange(height + 1) * h) // height  # uneven factors: average the texels each output covers
-    cols = (np.arange(width + 1) * w) // width
-    out = np.empty((height, width, a.shape[2]))
-    for i in range(height):
-        band = a[rows[i]:max(rows[i + 1], rows[i] + 1)].mean(0)
-        for j in range(width):
-            out[i, j] = band[cols[j]:max(cols[j + 1], cols[j] + 1)].mean(0)
-    return out
+    rows, cols = np.arange(height) * h // height, np.arange(width) * w // width
+    sums = np.add.reduceat(np.add.reduceat(a, rows, axis=0), cols, axis=1)
+    counts = np.diff(np.append(rows, h))[:, None, None] * np.diff(np.append(cols, w))[None, :, None]
+    return sums / counts
 
 
 def _sh9(d: NDArray) -> NDArray:

@@ -102,7 +102,7 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
     if scene.document is not None:
         from ..io.gltf import unsupported_features
 
-        unsupported = unsupported_features(scene.document)
+        unsupported = unsupported_features(scene)
     lights = [{"name": lt.name, "type": lt.kind, "intensity": lt.intensity, "color": list(lt.color)}
               for lt in scene.lights]
     info = {"file": str(args.mesh), "primitives": prims, "materials": mats, "images": len(scene.images),

@@ -57,7 +57,7 @@ def _unsupported_note(scene, name: str, err: IO[str]) -> None:
         return
     from ..io.gltf import unsupported_features
 
-    found = unsupported_features(scene.document)
+    found = unsupported_features(scene)
     if found:
         parts = [f"{ext} ({', '.join(where[:3])}{' ...' if len(where) > 3 else ''})" for ext, where in found.items()]
         print(f"note: {name}: drawn without these unsupported glTF extensions: {'; '.join(parts)}", file=err)

@@ -209,29 +209,24 @@ def _material(doc, m) -> Material:
     )
 
 
-def unsupported_features(doc) -> dict[str, list[str]]:
-    """Extensions a document uses that normalkit does not draw: {extension: [where, ...]}."""
+def unsupported_features(scene: Scene) -> dict[str, list[str]]:
+    """Extensions a glTF scene uses that normalkit does not draw: {extension: [where, ...]} (the materials'
+    own lists, ``Material.unsupported``, then the document's other ``extensionsUsed``)."""
     found: dict[str, list[str]] = {}
-    for i, m in enumerate(doc.materials or []):
-        for k in sorted(m.extensions or {}):
-            if k not in SUPPORTED_MATERIAL_EXTENSIONS:
-                found.setdefault(k, []).append(f"material {i} {m.name!r}" if m.name else f"material {i}")
-    for k in doc.extensionsUsed or []:
+    for i, m in enumerate(scene.materials):
+        for k in m.unsupported:
+            found.setdefault(k, []).append(f"material {i} {m.name!r}" if m.name else f"material {i}")
+    used = scene.document.extensionsUsed if scene.document is not None else None
+    for k in used or []:
         if k not in SUPPORTED_EXTENSIONS and k not in found:
             found[k] = ["the document"]
     return found
 
 
 def _light(doc, index: int, world: NDArray, path: Path) -> Light:
-    """KHR_lights_punctual light ``index``, placed by its node's world matrix (it shines down the node's -Z)."""
-    lights = ((doc.extensions or {}).get("KHR_lights_punctual") or {}).get("lights") or []
-    if not isinstance(index, int) or not 0 <= index < len(lights):
-        raise NormalkitError(f"{path}: KHR_lights_punctual: light {index} does not exist")
-    d = lights[index]
-    kind = d.get("type")
-    if kind not in ("directional", "point", "spot"):
-        raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: type {kind!r} is not directional, point "
-                             "or spot")
+    """KHR_lights_punctual light ``index`` (checked by ``check_document``), placed by its node's world matrix:
+    it shines down the node's -Z."""
+    d = doc.extensions["KHR_lights_punctual"]["lights"][index]
     axis = world[:3, :3] @ np.array([0.0, 0.0, -1.0])
     norm = float(np.linalg.norm(axis))
     if norm < 1e-12:
@@ -239,15 +234,11 @@ def _light(doc, index: int, world: NDArray, path: Path) -> Light:
     axis /= norm
     spot = d.get("spot") or {}
     try:
-        return Light(kind=kind, vector=tuple(-axis) if kind == "directional" else tuple(world[:3, 3]),
-                     color=tuple(float(c) for c in d.get("color", (1.0, 1.0, 1.0))),  # type: ignore[arg-type]
-                     intensity=float(d.get("intensity", 1.0)), direction=tuple(axis),
-                     range=float(d["range"]) if d.get("range") is not None else None,
-                     inner_cone=float(spot.get("innerConeAngle", 0.0)),
+        return Light(kind=d["type"], vector=tuple(-axis) if d["type"] == "directional" else tuple(world[:3, 3]),
+                     color=tuple(d.get("color", (1.0, 1.0, 1.0))), intensity=float(d.get("intensity", 1.0)),
+                     direction=tuple(axis), range=d.get("range"), inner_cone=float(spot.get("innerConeAngle", 0.0)),
                      outer_cone=float(spot.get("outerConeAngle", np.pi / 4)), name=str(d.get("name", "")))
-    except (TypeError, ValueError) as exc:
-        raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: {exc}") from None
-    except NormalkitError as exc:
+    except NormalkitError as exc:  # a world matrix that makes the light non-finite
         raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: {exc}") from None
 
 
@@ -525,7 +516,15 @@ def _new_document(scene: Scene):
             doc.scenes[0].nodes.append(len(doc.nodes) - 1)
     if any(m.emissive_strength != 1.0 for m in scene.materials):
         doc.extensionsUsed = [*(doc.extensionsUsed or []), "KHR_materials_emissive_strength"]
+    refs = [r for m in scene.materials for r in (m.base_color_texture, m.normal_texture, m.metallic_roughness_texture,
+                                                 m.occlusion_texture, m.emissive_texture) if r is not None]
+    if any(_transformed(r) for r in refs):
+        doc.extensionsUsed = [*(doc.extensionsUsed or []), "KHR_texture_transform"]
     return doc
+
+
+def _transformed(ref: TextureRef) -> bool:
+    return ref.offset != (0.0, 0.0) or ref.rotation != 0.0 or tuple(ref.uv_scale) != (1.0, 1.0)
 
 
 def _texture_info(ref: TextureRef | None, kind: str = "base"):
@@ -540,7 +539,7 @@ def _texture_info(ref: TextureRef | None, kind: str = "base"):
         info.scale = ref.scale
     elif kind == "occlusion":
         info.strength = ref.scale
-    if ref.offset != (0.0, 0.0) or ref.rotation != 0.0 or tuple(ref.uv_scale) != (1.0, 1.0):
+    if _transformed(ref):
         info.extensions = {"KHR_texture_transform": {"offset": list(ref.offset), "rotation": ref.rotation,
                                                      "scale": list(ref.uv_scale)}}
     return info

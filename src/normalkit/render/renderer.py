@@ -25,8 +25,8 @@ from .programs import ProgramCache
 
 SHADINGS = ("phong", "pbr")  #: lighting models: the lecture's Blinn-Phong, glTF's metallic-roughness
 NORMALS = ("normal-mapped", "flat", "vertex", "world-space")  #: where the shading normal comes from
-AOVS = ("normal", "tangent", "bitangent", "uv", "normal-map", "interp-normal", "interp-tangent", "diffuse",
-        "specular")
+LIGHT_AOVS = ("diffuse", "specular")  #: AOVs that are lit (linear radiance of one lobe); the others are geometry
+AOVS = ("normal", "tangent", "bitangent", "uv", "normal-map", "interp-normal", "interp-tangent", *LIGHT_AOVS)
 TONE_MAPPINGS = ("neutral", "aces", "none")
 OUTPUTS = ("srgb8", "linear")
 #: The PBR path's default key light, lux: with the studio environment a white Lambertian surface stays
@@ -244,7 +244,7 @@ class Renderer:
         """(Prefiltered, specular texture) of an environment setting, prepared once per source object."""
         import moderngl
 
-        from ..environment import Prefiltered, prefilter, studio_environment
+        from ..environment import Prefiltered, prefilter
 
         if isinstance(source, str):
             if source != "studio":
@@ -254,13 +254,12 @@ class Renderer:
         entry = self._environments.get(id(source))
         if entry is not None and entry[0] is source:
             return entry[1], entry[2]
-        pre = source if isinstance(source, Prefiltered) else prefilter(
-            studio_environment() if source is None else np.asarray(source))
+        pre = source if isinstance(source, Prefiltered) else prefilter(np.asarray(source))
         h, w, _ = pre.levels[0].shape
-        tex = self.ctx.texture((w, h), 4, _rgba16f(pre.levels[0]), dtype="f2")
+        tex = self.ctx.texture((w, h), 4, half_float_texels(pre.levels[0], 4), dtype="f2")
         tex.build_mipmaps(0, len(pre.levels) - 1)
         for k, level in enumerate(pre.levels[1:], start=1):
-            tex.write(_rgba16f(level), level=k)
+            tex.write(half_float_texels(level, 4), level=k)
         tex.repeat_x, tex.repeat_y = True, False
         tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
         for old in [k for k, e in self._environments.items() if e[0] is not source]:  # keep one
@@ -284,11 +283,7 @@ class Renderer:
         """Framebuffers for one frame size, kept for the next frame of that size: (draw fbo, resolve fbo)."""
         key = (w, h, samples, dtype)
         if key not in self._targets:
-            for fbo, resolved, parts in self._targets.values():
-                for obj in (fbo, resolved, *parts):
-                    if obj is not None:
-                        obj.release()
-            self._targets.clear()
+            self._drop_targets()
             if samples == 1:
                 color = self.ctx.renderbuffer((w, h), 4, dtype=dtype)
                 depth = self.ctx.depth_renderbuffer((w, h))
@@ -300,6 +295,13 @@ class Renderer:
                 self._targets[key] = (self.ctx.framebuffer([color], depth), self.ctx.framebuffer([single]),
                                       (color, depth, single))
         return self._targets[key][:2]
+
+    def _drop_targets(self) -> None:
+        for fbo, resolved, parts in self._targets.values():
+            for obj in (fbo, resolved, *parts):
+                if obj is not None:
+                    obj.release()
+        self._targets.clear()
 
     # ------------------------------------------------------------ drawing
     def render(self, scene: Scene, settings: RenderSettings | None = None) -> RenderResult:
@@ -322,7 +324,7 @@ class Renderer:
         fbo, resolved = self._target(w, h, samples, "f4" if floats else "f1")
         lights = s.lights if s.lights is not None else (scene.lights[:8] or default_lights(s.shading))
         env = None
-        if s.shading == "pbr" and s.environment is not None and s.aov not in AOVS[:7]:
+        if s.shading == "pbr" and s.environment is not None and (s.aov is None or s.aov in LIGHT_AOVS):
             env = self._environment(s.environment)
         fbo.use()
         bg: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0) if s.aov is not None else (*s.background, 0.0)
@@ -390,7 +392,7 @@ class Renderer:
         if mat.alpha_mode not in ALPHA_MODES:
             raise NormalkitError(f"material {mat.name!r}: alpha mode {mat.alpha_mode!r} is not one of "
                                  f"{', '.join(ALPHA_MODES)}")
-        colour = s.aov is None or s.aov in ("diffuse", "specular")
+        colour = s.aov is None or s.aov in LIGHT_AOVS
         textures: list[tuple[str, Any, str]] = []  # (uniform prefix, TextureRef, kind)
         defines = []
         if mat.normal_texture is not None and (s.normals in ("normal-mapped", "world-space")
@@ -484,11 +486,7 @@ class Renderer:
 
     def release(self) -> None:
         self._forget(None)
-        for fbo, resolved, parts in self._targets.values():
-            for obj in (fbo, resolved, *parts):
-                if obj is not None:
-                    obj.release()
-        self._targets.clear()
+        self._drop_targets()
         for _, _, tex in self._environments.values():
             tex.release()
         self._environments.clear()
@@ -518,14 +516,16 @@ def _light_uniforms(lights: list[Light]) -> dict[str, NDArray]:
 
 @functools.cache
 def _studio():
-    """The built-in studio environment, prefiltered once per process (and cached on disk)."""
+    """The built-in studio environment, prefiltered once per process."""
     from ..environment import prefilter, studio_environment
 
     return prefilter(studio_environment(), name="studio")
 
 
-def _rgba16f(rgb: NDArray) -> bytes:
-    """Half-float RGBA texels (the environment's radiance; half floats sample faster than RGB32F on llvmpipe)."""
-    out = np.ones((*rgb.shape[:2], 4), np.float16)
-    out[..., :3] = np.minimum(rgb, 65000.0)
+def half_float_texels(a: NDArray, channels: int) -> bytes:
+    """(H, W, C) floats as half-float texels of ``channels`` (missing ones 1): how the environment and, in the
+    studio, the split-sum table are uploaded (half floats sample faster than RGB32F on llvmpipe, and WebGL2
+    filters them without an extension)."""
+    out = np.ones((*a.shape[:2], channels), np.float16)
+    out[..., : a.shape[2]] = np.minimum(a, 65000.0)
     return out.tobytes()

@@ -180,14 +180,12 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         import base64
 
         from ..pbr import brdf_lut
-        from ..render.renderer import PBR_KEY_LUX, _studio
+        from ..render.renderer import PBR_KEY_LUX, _studio, half_float_texels
 
         pre = _studio()
 
         def half(a: np.ndarray, channels: int) -> str:
-            out = np.ones((*a.shape[:2], channels), np.float16)
-            out[..., : a.shape[2]] = np.minimum(a, 65000.0)
-            return base64.b64encode(out.tobytes()).decode()
+            return base64.b64encode(half_float_texels(a, channels)).decode()
 
         lut = brdf_lut()
         return {"levels": [{"width": int(lv.shape[1]), "height": int(lv.shape[0]), "data": half(lv, 4)}
