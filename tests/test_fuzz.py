@@ -256,3 +256,50 @@ def test_mesh_text_readers(suffix, valid, tmp_path_factory):
         _contract(load_scene, folder / f"f{suffix}", blob)
 
     check()
+
+
+# ---------------------------------------------------------------- what the terminal shows
+def _damaged(blob: bytes) -> list[bytes]:
+    """Fixed damage of each kind the generator draws: cut at a half and near the end, a flipped bit mid-file,
+    a header byte overwritten."""
+    mid = len(blob) // 2
+    flipped, header = bytearray(blob), bytearray(blob)
+    flipped[mid] ^= 0x40
+    header[min(12, len(blob) - 1)] ^= 0xFF
+    return [blob[:mid], blob[: len(blob) - 7], bytes(flipped), bytes(header)]
+
+
+def test_a_damaged_file_is_one_line_on_the_terminal(tmp_path):
+    """Through the real command in its own process, so that what C++ libraries print (OpenCV logs its decoder
+    errors to stderr) and Python warnings (Pillow's, on damaged metadata) count too: a damaged file is refused
+    with one line that names it and exit status 2, or read."""
+    import subprocess
+    import sys
+
+    import cv2
+
+    env_map = cv2.imencode(".hdr", np.random.default_rng(3).random((8, 16, 3)).astype(np.float32) * 3)[1].tobytes()
+    cases = [(s, b, ["check"]) for s, b in map(_image, ["png8", "png16", "jpg", "tga", "tif", "npy", "dds", "ktx2"])]
+    cases += [(".exr", _exr(tmp_path), ["check"]), (".glb", _gltf(tmp_path, ".glb"), ["info"]),
+              (".gltf", _gltf(tmp_path, ".gltf"), ["info"]), (".obj", OBJ, ["info"]), (".ply", PLY, ["info"]),
+              (".hdr", env_map, ["render", "cube", "--size", "16x16", "-o", str(tmp_path / "r.png"), "--force",
+                                 "--environment"])]
+    procs = []
+    for i, (suffix, valid, argv) in enumerate(cases):
+        for j, blob in enumerate(_damaged(valid)):
+            path = tmp_path / f"d{i}_{j}{suffix}"
+            path.write_bytes(blob)
+            procs.append((path, subprocess.Popen([sys.executable, "-m", "normalkit", *argv, str(path)],
+                                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)))
+    refused, bad = 0, []
+    for path, proc in procs:
+        _, err = proc.communicate(timeout=120)
+        lines = err.strip().splitlines()
+        if proc.returncode != 0:
+            refused += 1
+            if not (proc.returncode == 2 and len(lines) == 1 and path.name in lines[0]):
+                bad.append(f"{path.name}: exit {proc.returncode}: {err.strip()}")
+        elif not all("note:" in ln or "warning:" in ln for ln in lines):
+            bad.append(f"{path.name}: read, but printed: {err.strip()}")
+    assert not bad, "\n".join(bad)
+    assert refused >= len(procs) // 2  # most of this damage is fatal: the test is not passing on reads alone

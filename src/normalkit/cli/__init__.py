@@ -18,7 +18,8 @@ import functools
 import os
 import signal
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
 from typing import IO
 
 from .. import __version__
@@ -78,6 +79,41 @@ def _os_message(exc: OSError) -> str:
     return f"{where}: {exc.strerror or exc}"
 
 
+@contextlib.contextmanager
+def _terminal_for_normalkit(err: IO[str], debug: bool) -> Iterator[IO[str]]:
+    """While a command runs from a terminal, what reaches standard error is normalkit's own lines.
+
+    C and C++ libraries write straight to file descriptor 2 when they meet a damaged file (libpng's "IDAT:
+    incorrect data check", OpenEXR's chunk errors, OpenCV's log) before handing back a failure that the reader
+    turns into one NormalkitError naming the file. So descriptor 2 points at /dev/null for the command, and
+    normalkit writes to a duplicate of the real one; Pillow's warnings about damaged metadata are dropped for the
+    same reason. ``--debug`` or NORMALKIT_DEBUG lets all of it through. Streams passed in by a caller (tests,
+    the studio) are left alone."""
+    if debug or err is not sys.__stderr__:
+        yield err
+        return
+    try:
+        fd = err.fileno()
+    except (AttributeError, OSError, ValueError):  # not a real file
+        yield err
+        return
+    err.flush()
+    ours = os.fdopen(os.dup(fd), "w", buffering=1, encoding=err.encoding, errors=err.errors)
+    sink = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(sink, fd)
+    os.close(sink)
+    saved, sys.stderr = sys.stderr, ours
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", category=UserWarning, module=r"PIL(\.|$)")
+            yield ours
+    finally:
+        ours.flush()
+        os.dup2(ours.fileno(), fd)
+        sys.stderr = saved
+        ours.close()
+
+
 def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
          stderr: IO[str] | None = None) -> int:
     """Run the CLI; returns the exit status instead of exiting (``sys.exit(main())`` does that)."""
@@ -90,29 +126,30 @@ def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
     except SystemExit as exc:  # argparse exits on --help / usage errors
         return int(exc.code or 0)
     name = f"normalkit {args.command}"
-    try:
-        return int(args.func(args, out, err))
-    except NormalkitError as exc:
-        print(f"{name}: error: {cli_message(str(exc))}", file=err)
-        return USAGE_ERROR
-    except OSError as exc:  # a file system fault: read-only folder, disk full, a folder that is a file ...
-        print(f"{name}: error: {_os_message(exc)}", file=err)
-        return USAGE_ERROR
-    except MemoryError:
-        print(f"{name}: error: out of memory (lower NORMALKIT_MAX_PIXELS to refuse such inputs up front)", file=err)
-        return USAGE_ERROR
-    except KeyboardInterrupt as exc:
-        signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
-        print(f"{name}: interrupted; nothing partial was left behind", file=err)
-        return 128 + int(signum)
-    except Exception as exc:
-        if args.debug or os.environ.get("NORMALKIT_DEBUG"):
-            import traceback
+    with _terminal_for_normalkit(err, bool(args.debug or os.environ.get("NORMALKIT_DEBUG"))) as err:
+        try:
+            return int(args.func(args, out, err))
+        except NormalkitError as exc:
+            print(f"{name}: error: {cli_message(str(exc))}", file=err)
+            return USAGE_ERROR
+        except OSError as exc:  # a file system fault: read-only folder, disk full, a folder that is a file ...
+            print(f"{name}: error: {_os_message(exc)}", file=err)
+            return USAGE_ERROR
+        except MemoryError:
+            print(f"{name}: error: out of memory (lower NORMALKIT_MAX_PIXELS to refuse such inputs up front)", file=err)
+            return USAGE_ERROR
+        except KeyboardInterrupt as exc:
+            signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
+            print(f"{name}: interrupted; nothing partial was left behind", file=err)
+            return 128 + int(signum)
+        except Exception as exc:
+            if args.debug or os.environ.get("NORMALKIT_DEBUG"):
+                import traceback
 
-            traceback.print_exc(file=err)
-        print(f"{name}: internal error: {type(exc).__name__}: {exc} (a bug; --debug shows the traceback)",
-              file=err)
-        return INTERNAL
+                traceback.print_exc(file=err)
+            print(f"{name}: internal error: {type(exc).__name__}: {exc} (a bug; --debug shows the traceback)",
+                  file=err)
+            return INTERNAL
 
 
 def entry() -> None:  # pragma: no cover - the console script
