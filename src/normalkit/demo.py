@@ -210,8 +210,8 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
 
     # -------------------------------------------------------------- physically based shading
     say("metallic x roughness, and the rocks under both lighting models")
-    save("pbr_metallic_roughness.png", _label(_pbr_grid(r), "metallic 0 (top row) to 1 (bottom row); roughness 0 (left) to 1 (right)"),
-         "Physically based shading",
+    axes = "metallic 0 (top row) to 1 (bottom row); roughness 0 (left) to 1 (right)"
+    save("pbr_metallic_roughness.png", _label(_pbr_grid(r), axes), "Physically based shading",
          "glTF's metallic-roughness model (--shading pbr): metallic 0 to 1 from top to bottom, roughness 0 to 1 "
          "from left to right, one key light and the built-in studio environment, neutral tone mapping.")
     rocks_phong = shot(sphere, "rocks-sphere", w=360, h=300)
