@@ -83,15 +83,18 @@ def _exr(tmp: Path) -> bytes:
 def _gltf(tmp: Path, suffix: str) -> bytes:
     from normalkit.io import write_gltf
     from normalkit.mesh import uv_sphere
-    from normalkit.scene import Instance, Light, Material, Scene
+    from normalkit.scene import ImageData, Instance, Light, Material, Scene, TextureRef
     from normalkit.tangents import compute_tangents
 
     m, _ = compute_tangents(uv_sphere(3, 4))
     m = m.with_(material=0, colors=np.ones((len(m.positions), 4), np.float32))
-    mat = Material(metallic=0.5, roughness=0.25, emissive=(0.1, 0.2, 0.3), emissive_strength=2.0, alpha_mode="MASK")
+    moved = TextureRef(0, offset=(0.25, 0.0), rotation=0.5, uv_scale=(2.0, 1.0))
+    mat = Material(metallic=0.5, roughness=0.25, emissive=(0.1, 0.2, 0.3), emissive_strength=2.0, alpha_mode="MASK",
+                   base_color_texture=moved, normal_texture=TextureRef(0, scale=0.5))
+    image = ImageData(b"", "image/png", "t", np.full((2, 2, 3), 128, np.uint8))
     lights = [Light(kind="spot", vector=(0.0, 2.0, 0.0), direction=(0.0, -1.0, 0.0), range=5.0),
               Light(kind="directional")]
-    scene = Scene(instances=[Instance(m, np.eye(4))], materials=[mat], lights=lights)
+    scene = Scene(instances=[Instance(m, np.eye(4))], materials=[mat], lights=lights, images=[image])
     return write_gltf(tmp / f"valid{suffix}", scene, overwrite=True).read_bytes()
 
 

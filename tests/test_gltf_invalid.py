@@ -88,6 +88,20 @@ CASES = [
     ("VALUE_NOT_IN_RANGE light range", (("extensions", "KHR_lights_punctual", "lights", 0, "range"), 0), "range"),
     ("KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES", (("extensions", "KHR_lights_punctual", "lights", 0, "spot"),
                                                {"innerConeAngle": 0.7, "outerConeAngle": 0.5}), "innerConeAngle"),
+    ("TYPE_MISMATCH KHR_texture_transform offset", (("materials", 0, "normalTexture", "extensions"),
+                                                    {"KHR_texture_transform": {"offset": [0.5, "left"]}}),
+     "normalTexture.extensions.KHR_texture_transform.offset"),
+    ("ARRAY_LENGTH_NOT_IN_LIST KHR_texture_transform scale", (("materials", 0, "normalTexture", "extensions"),
+                                                              {"KHR_texture_transform": {"scale": [1, 2, 3]}}),
+     "KHR_texture_transform.scale"),
+    ("TYPE_MISMATCH KHR_texture_transform rotation", (("materials", 0, "normalTexture", "extensions"),
+                                                      {"KHR_texture_transform": {"rotation": "quarter"}}),
+     "KHR_texture_transform.rotation"),
+    ("MESH_PRIMITIVE_TOO_FEW_TEXCOORDS", (("materials", 0, "normalTexture", "texCoord"), 1), "TEXCOORD_1"),
+    ("MESH_PRIMITIVE_TOO_FEW_TEXCOORDS (transform)", (("materials", 0, "normalTexture", "extensions"),
+                                                      {"KHR_texture_transform": {"texCoord": 2}}), "TEXCOORD_2"),
+    ("TYPE_MISMATCH KHR_texture_transform", (("materials", 0, "normalTexture", "extensions"),
+                                             {"KHR_texture_transform": [1, 2]}), "KHR_texture_transform"),
 ]
 
 
@@ -107,6 +121,23 @@ def test_the_unchanged_file_reads(tmp_path, valid):
     p.write_text(json.dumps(valid))
     scene = load_scene(p)
     assert len(scene.instances) == 2 and [lt.kind for lt in scene.lights] == ["spot"]
+
+
+def test_null_in_an_extension_means_the_default(tmp_path, valid):
+    """As pygltflib reads a null core property (absent), a null in an extension's object is its default."""
+    doc = copy.deepcopy(valid)
+    doc["extensions"]["KHR_lights_punctual"]["lights"][0].update(intensity=None, color=None,
+                                                                 spot={"innerConeAngle": None, "outerConeAngle": 0.5})
+    doc["materials"][0]["normalTexture"]["extensions"] = {"KHR_texture_transform": {"rotation": None, "scale": None}}
+    doc["materials"][0]["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": None}}
+    p = tmp_path / "nulls.gltf"
+    p.write_text(json.dumps(doc))
+    scene = load_scene(p)
+    light, mat = scene.lights[0], scene.materials[0]
+    assert (light.intensity, light.color, light.inner_cone, light.outer_cone) == (1.0, (1.0, 1.0, 1.0), 0.0, 0.5)
+    assert mat.normal_texture is not None and (mat.normal_texture.rotation, mat.normal_texture.uv_scale) == (
+        0.0, (1.0, 1.0))
+    assert mat.emissive_strength == 1.0
 
 
 def test_a_node_graph_with_exponentially_many_paths_is_refused_at_once(tmp_path, valid):

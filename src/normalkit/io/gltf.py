@@ -29,6 +29,7 @@ from ..errors import NormalkitError
 from ..mesh import Mesh
 from ..scene import ImageData, Instance, Light, Material, Scene, TextureRef
 from ._atomic import atomic_path
+from .gltf_check import check_document, optional
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
@@ -54,7 +55,6 @@ class _Reader:
                 from None
         if not isinstance(self.doc, pygltflib.GLTF2):
             raise NormalkitError(f"{path}: not a readable glTF file (no document in it)")
-        from .gltf_check import check_document
 
         check_document(self.doc, path)
         self.buffers = [self._buffer(i, b) for i, b in enumerate(self.doc.buffers or [])]
@@ -170,11 +170,10 @@ def _texture_ref(doc, info, *, scale: float = 1.0) -> TextureRef | None:
     ref = TextureRef(image=tex.source, texcoord=info.texCoord or 0, scale=scale)
     ext = (info.extensions or {}).get("KHR_texture_transform")
     if ext:
-        ref.offset = tuple(ext.get("offset", (0.0, 0.0)))
-        ref.rotation = float(ext.get("rotation", 0.0))
-        ref.uv_scale = tuple(ext.get("scale", (1.0, 1.0)))
-        if "texCoord" in ext:
-            ref.texcoord = int(ext["texCoord"])
+        ref.offset = tuple(float(v) for v in optional(ext, "offset", (0.0, 0.0)))  # type: ignore[assignment]
+        ref.rotation = float(optional(ext, "rotation", 0.0))
+        ref.uv_scale = tuple(float(v) for v in optional(ext, "scale", (1.0, 1.0)))  # type: ignore[assignment]
+        ref.texcoord = int(optional(ext, "texCoord", ref.texcoord))
     return ref
 
 
@@ -201,7 +200,7 @@ def _material(doc, m) -> Material:
                                        else 1.0),
         emissive=tuple(float(c) for c in (m.emissiveFactor or (0.0, 0.0, 0.0))),  # type: ignore[arg-type]
         emissive_texture=_texture_ref(doc, m.emissiveTexture),
-        emissive_strength=float(strength.get("emissiveStrength", 1.0)),
+        emissive_strength=float(optional(strength, "emissiveStrength", 1.0)),
         alpha_mode=m.alphaMode or "OPAQUE",
         alpha_cutoff=float(m.alphaCutoff if m.alphaCutoff is not None else 0.5),
         double_sided=bool(m.doubleSided),
@@ -235,9 +234,10 @@ def _light(doc, index: int, world: NDArray, path: Path) -> Light:
     spot = d.get("spot") or {}
     try:
         return Light(kind=d["type"], vector=tuple(-axis) if d["type"] == "directional" else tuple(world[:3, 3]),
-                     color=tuple(d.get("color", (1.0, 1.0, 1.0))), intensity=float(d.get("intensity", 1.0)),
-                     direction=tuple(axis), range=d.get("range"), inner_cone=float(spot.get("innerConeAngle", 0.0)),
-                     outer_cone=float(spot.get("outerConeAngle", np.pi / 4)), name=str(d.get("name", "")))
+                     color=tuple(float(v) for v in optional(d, "color", (1.0, 1.0, 1.0))),  # type: ignore[arg-type]
+                     intensity=float(optional(d, "intensity", 1.0)), direction=tuple(axis),
+                     range=d.get("range"), inner_cone=float(optional(spot, "innerConeAngle", 0.0)),
+                     outer_cone=float(optional(spot, "outerConeAngle", np.pi / 4)), name=str(optional(d, "name", "")))
     except NormalkitError as exc:  # a world matrix that makes the light non-finite
         raise NormalkitError(f"{path}: KHR_lights_punctual light {index}: {exc}") from None
 

@@ -179,6 +179,7 @@ def check_document(doc, path: Path) -> None:
             if info is not None:
                 c.ref(f"materials[{i}].{name}.index", info.index, "textures")
                 c.whole(f"materials[{i}].{name}.texCoord", info.texCoord)
+                _texture_transform(c, f"materials[{i}].{name}", info.extensions)
         nt = m.normalTexture
         if nt is not None and nt.scale is not None and not (isinstance(nt.scale, (int, float))
                                                           and math.isfinite(nt.scale)):
@@ -205,6 +206,8 @@ def check_document(doc, path: Path) -> None:
                 c.ref(f"{w}.attributes.TEXCOORD_{k}", uv, "accessors")
                 if uv is not None and doc.accessors[uv].type != "VEC2":
                     raise c.fail(f"{w}.attributes.TEXCOORD_{k}", "must be a VEC2 accessor")
+            if prim.material is not None:
+                _texcoord_sets(c, w, prim, prim.material, doc.materials[prim.material])
     nodes = doc.nodes or []
     parent: dict[int, int] = {}
     for ni, node in enumerate(nodes):
@@ -247,6 +250,50 @@ def check_document(doc, path: Path) -> None:
             c.ref(f"skins[{si}].joints[{k}]", j, "nodes")
 
 
+def _texcoord_sets(c: _Check, where: str, prim, index: int, m) -> None:
+    """Each texture of the primitive's material reads a texture-coordinate set the primitive has (the Khronos
+    validator's MESH_PRIMITIVE_TOO_FEW_TEXCOORDS), and one that normalkit draws: 0 or 1."""
+    pbr = m.pbrMetallicRoughness
+    infos = {"normalTexture": m.normalTexture, "occlusionTexture": m.occlusionTexture,
+             "emissiveTexture": m.emissiveTexture,
+             "baseColorTexture": pbr.baseColorTexture if pbr is not None else None,
+             "metallicRoughnessTexture": pbr.metallicRoughnessTexture if pbr is not None else None}
+    for name, info in infos.items():
+        if info is None or info.index is None:
+            continue
+        k = optional((info.extensions or {}).get("KHR_texture_transform") or {}, "texCoord", info.texCoord or 0)
+        if getattr(prim.attributes, f"TEXCOORD_{k}", None) is None:
+            raise c.fail(where, f"material {index}'s {name} reads TEXCOORD_{k}, which this primitive does not have")
+        if k > 1:
+            raise c.fail(where, f"material {index}'s {name} reads TEXCOORD_{k}: normalkit draws texture "
+                                "coordinate sets 0 and 1 only")
+
+
+def optional(d: dict, key: str, default):
+    """An optional property of an extension's object: absent and JSON null both mean the default (pygltflib
+    reads a null core property as None too)."""
+    value = d.get(key)
+    return default if value is None else value
+
+
+def _texture_transform(c: _Check, where: str, extensions) -> None:
+    """KHR_texture_transform on a texture reference: offset and scale of 2, rotation finite, texCoord >= 0."""
+    if extensions is None:
+        return
+    if not isinstance(extensions, dict):
+        raise c.fail(f"{where}.extensions", "expected an object")
+    tt = extensions.get("KHR_texture_transform")
+    if tt is None:
+        return
+    w = f"{where}.extensions.KHR_texture_transform"
+    if not isinstance(tt, dict):
+        raise c.fail(w, "expected an object")
+    c.numbers(f"{w}.offset", tt.get("offset"), 2)
+    c.numbers(f"{w}.scale", tt.get("scale"), 2)
+    c.factor(f"{w}.rotation", tt.get("rotation"), -math.inf)
+    c.whole(f"{w}.texCoord", tt.get("texCoord"))
+
+
 def _lights(c: _Check, doc) -> None:
     """KHR_lights_punctual: the lights' fields and the nodes' references to them."""
     ext = (doc.extensions or {}).get("KHR_lights_punctual") if isinstance(doc.extensions, (dict, type(None))) else 0
@@ -269,7 +316,7 @@ def _lights(c: _Check, doc) -> None:
                 raise c.fail(f"{w}.spot", "a spot light needs a spot object")
             c.factor(f"{w}.spot.innerConeAngle", spot.get("innerConeAngle"), 0, math.pi / 2)
             c.factor(f"{w}.spot.outerConeAngle", spot.get("outerConeAngle"), 0, math.pi / 2)
-            inner, outer = spot.get("innerConeAngle", 0.0), spot.get("outerConeAngle", math.pi / 4)
+            inner, outer = optional(spot, "innerConeAngle", 0.0), optional(spot, "outerConeAngle", math.pi / 4)
             if not inner < outer:
                 raise c.fail(f"{w}.spot", f"innerConeAngle ({inner}) must be less than outerConeAngle ({outer})")
     for i, node in enumerate(doc.nodes or []):
