@@ -298,9 +298,9 @@ def test_mirror_asset_matches_the_khronos_sample_renderer_but_for_the_roughness_
 
 
 def test_helmet_against_the_khronos_sample_renderer(khronos, renderer, asset, with_tangents):
-    """The mean holds; the 99th percentile does not (30/255, 26/255 without the floor): the residue is at metal
-    under the normal map's detail, where three.js agrees with normalkit to 15/255 and differs from the Khronos
-    renderer by 23/255 itself (docs/rendering.md)."""
+    """The mean holds; the 99th percentile does not (30/255): away from geometric edges three.js and normalkit
+    agree to 5/255 and both differ from the Khronos renderer by 23-24/255, following the metallic-roughness
+    texture (its roughness-0 texels have no highlight there); docs/rendering.md has the variants measured."""
     path = with_tangents(asset("DamagedHelmet.glb"))
     mean, p99, n = _difference(_ours(renderer, path, HELMET_CAMERA), _khronos(khronos, path.name, HELMET_CAMERA))
     print(f"Khronos, DamagedHelmet: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255 over {n} pixels")
