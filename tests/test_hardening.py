@@ -320,3 +320,13 @@ def test_the_first_run_says_that_kernels_compile_and_later_runs_do_not(tmp_path,
         assert p.returncode == 0, p.stderr
         notes.append("compiling normalkit's kernels" in p.stderr)
     assert notes == [True, False]
+
+
+@pytest.mark.parametrize("closed", [1, 2])
+def test_a_closed_standard_stream_keeps_the_exit_status(tmp_path, closed):
+    """`normalkit ... 2>&-` (or >&-): Python starts with that stream as None; the status stays 2 for bad input."""
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\nxx")
+    p = subprocess.run([sys.executable, "-m", "normalkit", "check", str(bad)], capture_output=True, text=True,
+                       preexec_fn=lambda: os.close(closed), timeout=120)
+    assert p.returncode == 2 and "Traceback" not in p.stdout + p.stderr

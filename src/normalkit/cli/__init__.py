@@ -117,8 +117,8 @@ def _terminal_for_normalkit(err: IO[str], debug: bool) -> Iterator[IO[str]]:
 def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
          stderr: IO[str] | None = None) -> int:
     """Run the CLI; returns the exit status instead of exiting (``sys.exit(main())`` does that)."""
-    out = stdout or sys.stdout
-    err = stderr or sys.stderr
+    out = stdout or sys.stdout or open(os.devnull, "w")  # noqa: SIM115 - a stream closed by the shell (2>&-)
+    err = stderr or sys.stderr or open(os.devnull, "w")  # noqa: SIM115
     parser = build_parser()
     try:  # argparse prints --help and usage errors itself: to the streams given
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -161,8 +161,9 @@ def entry() -> None:  # pragma: no cover - the console script
     """
     install_signal_handlers()
     code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:  # None where the shell closed it
+            stream.flush()
     os._exit(code)
 
 
