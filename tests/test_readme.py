@@ -13,6 +13,7 @@ import pytest
 
 from .conftest import periodic_height
 from .test_cli import run
+from .test_fuzz import OBJ
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 # Lines not run here, and where they are tested instead.
@@ -37,6 +38,7 @@ def stand_ins(tmp_path, monkeypatch):
     import cv2
 
     from normalkit.bake.examples import panel_pair
+    from normalkit.codec import encode
     from normalkit.generate import normals_from_height
     from normalkit.io import write_gltf, write_image, write_normal_map
     from normalkit.mesh import uv_sphere
@@ -52,12 +54,11 @@ def stand_ins(tmp_path, monkeypatch):
     for i in range(3):
         write_image(f"textures/t{i}.png", np.round(periodic_height(32, seed=i) * 255).astype(np.uint8))
     n = normals_from_height(h, strength=6.0, edges="wrap")
-    write_normal_map("n_dx.png", n * np.array([1, -1, 1], np.float32), y="directx")
+    write_normal_map("n_dx.png", n, y="directx")  # the same Y+ normals, stored with green down
     write_normal_map("base.png", n)
     write_normal_map("unknown.png", n)
     write_image("bricks_albedo.png", rgb)
     write_normal_map("detail.png", normals_from_height(periodic_height(64, seed=9), strength=3.0, edges="wrap"))
-    from normalkit.codec import encode
 
     sphere = uv_sphere(24, 48).with_(material=0)
     mat = Material(name="rock", base_color=(0.8, 0.7, 0.6, 1.0), normal_texture=TextureRef(0), metallic=0.3,
@@ -66,8 +67,7 @@ def stand_ins(tmp_path, monkeypatch):
                   images=[ImageData(b"", "image/png", "n", encode(n))])
     write_gltf("model.glb", scene)
     write_gltf("DamagedHelmet.glb", scene)  # the README's file is the Khronos sample; any glTF does here
-    Path("scan.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n"
-                                "f 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
+    Path("scan.obj").write_bytes(OBJ)
     cv2.imwrite("sky.hdr", np.random.default_rng(2).random((32, 64, 3)).astype(np.float32) * 2)
     high, low = panel_pair(resolution=64)
     write_gltf("sculpt.glb", Scene(instances=[Instance(high, np.eye(4))]))
@@ -97,6 +97,10 @@ def test_every_command_line_in_the_readme_runs(stand_ins):
     assert Path("out/t0_normal.png").exists() and Path("mips").is_dir() and Path("jobs/r_n.png").exists()
     assert Path("game_n.png").exists() and Path("demo-out/index.html").exists()
     assert np.load("n.npy").shape[-1] == 3
+    from normalkit.io import read_normal_map  # convert --to opengl undid the DirectX file's green flip
+
+    converted, original = read_normal_map("n_gl.png")[0], read_normal_map("base.png")[0]
+    np.testing.assert_allclose(converted, original, atol=2 / 127)
     commands = {a[1] for a in lines}
     assert ran == commands - set(ELSEWHERE)
 
