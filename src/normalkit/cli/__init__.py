@@ -126,7 +126,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
     except SystemExit as exc:  # argparse exits on --help / usage errors
         return int(exc.code or 0)
     name = f"normalkit {args.command}"
-    with _terminal_for_normalkit(err, bool(args.debug or os.environ.get("NORMALKIT_DEBUG"))) as err:
+    debug = bool(args.debug or os.environ.get("NORMALKIT_DEBUG"))
+    with _terminal_for_normalkit(err, debug) as err:
         try:
             return int(args.func(args, out, err))
         except NormalkitError as exc:
@@ -143,7 +144,7 @@ def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
             print(f"{name}: interrupted; nothing partial was left behind", file=err)
             return 128 + int(signum)
         except Exception as exc:
-            if args.debug or os.environ.get("NORMALKIT_DEBUG"):
+            if debug:
                 import traceback
 
                 traceback.print_exc(file=err)

@@ -29,7 +29,7 @@ from ..errors import NormalkitError
 from ..mesh import Mesh
 from ..scene import ImageData, Instance, Light, Material, Scene, TextureRef
 from ._atomic import atomic_path
-from .gltf_check import check_document, optional
+from .gltf_check import check_document, optional, texcoord_of
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
@@ -167,13 +167,12 @@ def _texture_ref(doc, info, *, scale: float = 1.0) -> TextureRef | None:
     tex = doc.textures[info.index]
     if tex.source is None:
         return None
-    ref = TextureRef(image=tex.source, texcoord=info.texCoord or 0, scale=scale)
+    ref = TextureRef(image=tex.source, texcoord=texcoord_of(info), scale=scale)
     ext = (info.extensions or {}).get("KHR_texture_transform")
     if ext:
         ref.offset = tuple(float(v) for v in optional(ext, "offset", (0.0, 0.0)))  # type: ignore[assignment]
         ref.rotation = float(optional(ext, "rotation", 0.0))
         ref.uv_scale = tuple(float(v) for v in optional(ext, "scale", (1.0, 1.0)))  # type: ignore[assignment]
-        ref.texcoord = int(optional(ext, "texCoord", ref.texcoord))
     return ref
 
 

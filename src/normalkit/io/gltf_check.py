@@ -152,11 +152,8 @@ def check_document(doc, path: Path) -> None:
         c.ref(f"textures[{i}].sampler", t.sampler, "samplers")
     for i, m in enumerate(doc.materials or []):
         pbr = m.pbrMetallicRoughness
-        infos = {"normalTexture": m.normalTexture, "occlusionTexture": m.occlusionTexture,
-                 "emissiveTexture": m.emissiveTexture}
         w = f"materials[{i}]"
         if pbr is not None:
-            infos.update(baseColorTexture=pbr.baseColorTexture, metallicRoughnessTexture=pbr.metallicRoughnessTexture)
             c.numbers(f"{w}.pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor, 4)
             c.factor(f"{w}.pbrMetallicRoughness.metallicFactor", pbr.metallicFactor, 0, 1)
             c.factor(f"{w}.pbrMetallicRoughness.roughnessFactor", pbr.roughnessFactor, 0, 1)
@@ -175,7 +172,7 @@ def check_document(doc, path: Path) -> None:
                 raise c.fail(f"{w}.extensions.KHR_materials_emissive_strength", "expected an object")
             c.factor(f"{w}.extensions.KHR_materials_emissive_strength.emissiveStrength",
                      strength.get("emissiveStrength"))
-        for name, info in infos.items():
+        for name, info in texture_infos(m).items():
             if info is not None:
                 c.ref(f"materials[{i}].{name}.index", info.index, "textures")
                 c.whole(f"materials[{i}].{name}.texCoord", info.texCoord)
@@ -250,18 +247,29 @@ def check_document(doc, path: Path) -> None:
             c.ref(f"skins[{si}].joints[{k}]", j, "nodes")
 
 
+def texture_infos(m) -> dict:
+    """A pygltflib material's five core texture references by property name (None where absent)."""
+    pbr = m.pbrMetallicRoughness
+    return {"baseColorTexture": pbr.baseColorTexture if pbr is not None else None,
+            "metallicRoughnessTexture": pbr.metallicRoughnessTexture if pbr is not None else None,
+            "normalTexture": m.normalTexture, "occlusionTexture": m.occlusionTexture,
+            "emissiveTexture": m.emissiveTexture}
+
+
+def texcoord_of(info) -> int:
+    """The texture-coordinate set a texture reference reads: KHR_texture_transform's texCoord overrides the
+    reference's own, as that extension says."""
+    transform = (info.extensions or {}).get("KHR_texture_transform") or {}
+    return int(optional(transform, "texCoord", info.texCoord or 0))
+
+
 def _texcoord_sets(c: _Check, where: str, prim, index: int, m) -> None:
     """Each texture of the primitive's material reads a texture-coordinate set the primitive has (the Khronos
     validator's MESH_PRIMITIVE_TOO_FEW_TEXCOORDS), and one that normalkit draws: 0 or 1."""
-    pbr = m.pbrMetallicRoughness
-    infos = {"normalTexture": m.normalTexture, "occlusionTexture": m.occlusionTexture,
-             "emissiveTexture": m.emissiveTexture,
-             "baseColorTexture": pbr.baseColorTexture if pbr is not None else None,
-             "metallicRoughnessTexture": pbr.metallicRoughnessTexture if pbr is not None else None}
-    for name, info in infos.items():
+    for name, info in texture_infos(m).items():
         if info is None or info.index is None:
             continue
-        k = optional((info.extensions or {}).get("KHR_texture_transform") or {}, "texCoord", info.texCoord or 0)
+        k = texcoord_of(info)
         if getattr(prim.attributes, f"TEXCOORD_{k}", None) is None:
             raise c.fail(where, f"material {index}'s {name} reads TEXCOORD_{k}, which this primitive does not have")
         if k > 1:
