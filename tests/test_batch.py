@@ -181,12 +181,12 @@ def test_a_manifest_with_a_bad_row_is_refused_whole(tmp_path):
                         f"generate,{src[0]},{tmp_path / 'o' / 'a.png'},4\n"
                         f"generate,{src[1]},{tmp_path / 'o' / 'b.png'},strong\n")
     code, _, err = run("batch", str(manifest))
-    assert code == 2 and "row 3" in err and "--strength" in err and not (tmp_path / "o").exists()
+    assert code == 2 and "row 3: strength: " in err and not (tmp_path / "o").exists()  # the column's name
     manifest.write_text("command,input,output,strenght\n" f"generate,{src[0]},{tmp_path / 'o' / 'a.png'},4\n")
     code, _, err = run("batch", str(manifest))
     assert code == 2 and "row 2" in err and "strenght" in err
     jsonl = tmp_path / "jobs.jsonl"
-    jsonl.write_text(json.dumps({"command": "render", "input": str(src[0]), "output": "x.png"}) + "\n")
+    jsonl.write_text(json.dumps({"command": "mips", "input": str(src[0]), "output": "x/"}) + "\n")  # no batch op
     code, _, err = run("batch", str(jsonl))
     assert code == 2 and "row 1" in err and "command" in err
 
@@ -210,11 +210,11 @@ def test_a_missing_input_fails_that_job_only(tmp_path):
 def test_grouping_keeps_the_task_count_useful():
     from normalkit.batch import Job, group_jobs
 
-    jobs = [Job(i, "generate", (f"/none/{i}.png",), f"/o/{i}.png") for i in range(1000)]
+    jobs = [Job.make(i, "generate", {"input": f"/none/{i}.png"}, f"/o/{i}.png") for i in range(1000)]
     groups = group_jobs(jobs, workers=4)
     assert sum(map(len, groups)) == 1000 and [j for g in groups for j in g] == jobs
     assert 16 <= len(groups) <= 1000 and max(map(len, groups)) <= 1000 // 16
-    bakes = [Job(i, "bake", ("--high", "h", "--low", "l"), f"/o/{i}.png") for i in range(5)]
+    bakes = [Job.make(i, "bake", {"high": ["h"], "low": "l"}, f"/o/{i}.png") for i in range(5)]
     assert [len(g) for g in group_jobs(bakes, workers=2)] == [1] * 5
 
 

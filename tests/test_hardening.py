@@ -144,7 +144,9 @@ def test_messages_use_option_names(tmp_path, textures):
     code, _, err = run("generate", str(textures / "t00.png"), "-o", str(out))
     assert code == 2 and err.count("--force") == 1 and "overwrite=True" not in err
     code, _, err = run("generate", str(textures / "t00.png"), "-o", str(tmp_path / "p.png"), "--scales", "1,-1")
-    assert code == 2 and err.split("error: ")[1].startswith(f"{textures / 't00.png'}: --scales")
+    assert code == 2 and err.split("error: ")[1].startswith("argument --scales: ")  # refused where parsed
+    code, _, err = run("generate", str(textures / "t00.png"), "-o", str(tmp_path / "p.png"), "--blur", "1e6")
+    assert code == 2 and err.split("error: ")[1].startswith(f"{textures / 't00.png'}: --blur")  # by the image
 
 
 def test_unknown_convention_tag_is_refused_cleanly_or_overridden(tmp_path):

@@ -55,20 +55,26 @@ def test_state_lists_the_command_line_image_first_with_the_cli_defaults(client):
 
     s = client.get("/api/state").json()
     assert s["images"][0]["name"] == "rgb.png" and [i["name"] for i in s["images"][1:]] == ["rocks.png", "bricks.png"]
-    assert s["options"]["strength"]["default"] == DEFAULTS.strength and s["options"]["kernel"]["default"] == "sobel"
-    assert "scharr" in s["options"]["kernel"]["choices"] and "alpha" in s["options"]["source"]["choices"]
+    options = {o["name"]: o for o in s["options"]}
+    assert options["strength"]["default"] == DEFAULTS.strength and options["kernel"]["default"] == "sobel"
+    assert "scharr" in options["kernel"]["choices"] and "alpha" in options["source"]["choices"]
     assert "/api/map.png" in client.get("/openapi.json").json()["paths"]
 
 
-def test_the_map_follows_the_options_and_bad_ones_are_400(client):
+def test_the_map_follows_the_options_and_bad_ones_are_refused_by_name(client):
+    """A value the declaration refuses is a 422 naming the field as the query spells it (min_z); one that only
+    the image can refuse (a blur larger than it, an unknown image) a 400."""
     weak = decode_image_bytes(client.get("/api/map.png?image=i1&strength=1").content).astype(int)
     strong = decode_image_bytes(client.get("/api/map.png?image=i1&strength=40&kernel=scharr").content).astype(int)
     assert weak.shape == (64, 64, 3) and np.abs(strong[..., :2] - 128).mean() > 5 * np.abs(weak[..., :2] - 128).mean()
-    for q, word in (("strength=abc", "--strength"), ("strength=nan", "--strength"), ("kernel=laplace", "--kernel"),
-                    ("image=none", "image"), ("blur=1e9", "--blur"), ("min_z=1", "--min-z"), ("max=7", "max"),
-                    ("invert=maybe", "invert"), ("y=%C3%A9", "y")):
+    for q, status, word in (("strength=abc", 422, "strength:"), ("strength=nan", 422, "strength:"),
+                            ("kernel=laplace", 422, "kernel: expected one of"), ("image=none", 400, "image"),
+                            ("blur=1e9", 400, "blur"), ("min_z=1", 422, "min_z: expected a number in [0, 1)"),
+                            ("max=7", 400, "max"), ("invert=maybe", 422, "invert:"), ("y=%C3%A9", 422, "y:"),
+                            ("scales=1,2&detail=fine", 400, "not allowed with"), ("strenght=3", 422, "strenght")):
         r = client.get(f"/api/map.png?image=i1&{q}")
-        assert r.status_code == 400 and word in r.json()["error"], (q, r.text)
+        assert r.status_code == status and word in r.json()["error"], (q, r.text)
+        assert "--" not in r.json()["error"], r.text  # the API's names, not the command line's
 
 
 @pytest.mark.parametrize("kind", ["grey8", "grey16", "rgb", "rgba"])
@@ -105,7 +111,7 @@ def test_hostile_requests_are_refused(client, images):
     assert r.status_code == 403
     before = len(client.get("/api/state").json()["images"])
     r = client.get("/api/map.png?image=i1&y=x%0d%0aX-Injected:%20yes")
-    assert r.status_code == 400 and "x-injected" not in {k.lower() for k in r.headers}
+    assert r.status_code == 422 and "x-injected" not in {k.lower() for k in r.headers}
     r = post(client, "/api/images?name=..%2F..%2Fetc%2Fpasswd", b"not an image")
     assert r.status_code == 400 and "passwd" in r.json()["error"] and "/etc" not in r.json()["error"]
     import struct
@@ -160,11 +166,12 @@ def test_check_and_meshes(client, tmp_path):
     n = normals_from_height(periodic_height(96, seed=5), strength=30, y="directx", bits=8)
     r = post(client, "/api/check?name=dx.png", encode_png(n))
     assert r.status_code == 200 and r.json()["convention"] == "directx" and r.json()["file"] == "dx.png"
-    r = post(client, "/api/convert?name=dx.png&source=directx&to=opengl&bits=16", encode_png(n))
+    r = post(client, "/api/convert?name=dx.png&source_y=directx&to=opengl&bits=16", encode_png(n))
     back = decode_image_bytes(r.content)
     assert r.status_code == 200 and back.dtype == np.uint16 and "dx_opengl.png" in r.headers["content-disposition"]
     assert np.abs(back[..., 1].astype(int) // 257 + n[..., 1].astype(int) - 255).max() <= 1  # green flipped
-    assert post(client, "/api/convert?name=dx.png&to=sideways", encode_png(n)).status_code == 400
+    r = post(client, "/api/convert?name=dx.png&to=sideways", encode_png(n))
+    assert r.status_code == 422 and r.json()["error"].startswith("to: expected one of opengl, directx")
     m = client.get("/api/mesh/torus").json()
     assert m["triangles"] > 1000 and len(m["tangent"]) > 0
     assert client.get("/api/mesh/teapot").status_code == 400
@@ -324,7 +331,7 @@ def _moderngl_frame(session, mesh, *, pbr: dict | None = None) -> np.ndarray:
     from normalkit.web.session import normals
 
     entry = session.images["i2"]
-    nmap, _ = normals(entry, {})
+    nmap = normals(entry)  # the default options
     albedo = entry.pixels[..., :3]
     a, e = np.radians(20), np.radians(15)
     eye = (3.4 * np.sin(a) * np.cos(e), 3.4 * np.sin(e), 3.4 * np.cos(a) * np.cos(e))

@@ -10,6 +10,7 @@ with the hashes committed in ``tests/fixtures/determinism.json``.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import sys
 from pathlib import Path
@@ -64,7 +65,8 @@ def run(out_dir: Path) -> dict[str, str]:
     src = write_image(out_dir / "in.png", data["rgb8"], overwrite=True)
     for suffix, extra in ((".png", []), (".png", ["--bits", "16"]), (".exr", []), (".npy", [])):
         dst = out_dir / f"out{len(hashes)}{suffix}"
-        code = main(["generate", str(src), "-o", str(dst), "--strength", "8", "--blur", "1", "--force", *extra])
+        code = main(["generate", str(src), "-o", str(dst), "--strength", "8", "--blur", "1", "--force", *extra],
+                    stdout=io.StringIO())  # stdout is this tool's JSON
         assert code == 0
         hashes[f"cli{suffix}{''.join(extra)}"] = hashlib.sha256(dst.read_bytes()).hexdigest()
     return hashes

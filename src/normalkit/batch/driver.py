@@ -11,11 +11,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import IO
 
-from ..errors import NormalkitError
+from ..errors import INTERNAL, PARTIAL, NormalkitError
 from .jobs import Job, Result, is_url, local
 from .ledger import Ledger, _exists
 
-PARTIAL, INTERNAL = 1, 70
+__all__ = ["INTERNAL", "PARTIAL", "default_ledger", "group_jobs", "run_jobs"]
 #: The scheduler's cost of one task, measured on 127.0.0.1 (benchmarks/batch.py: 1.6 ms on 2 busy cores).
 TASK_COST = 0.002
 #: A task should carry at least this much work so that the scheduler's cost per task stays under 5 % of it.
@@ -117,7 +117,8 @@ class _Progress:
 
 def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, resume: bool = False,
              force: bool = False, retries: int = 0, stderr: IO[str] | None = None, rows: bool = True) -> int:
-    """Run ``jobs`` on ``executor``; returns the exit status (0, PARTIAL or INTERNAL).
+    """Run ``jobs`` on ``executor`` (or on what calling it returns, made only when a job is left to do: a
+    resume with nothing left starts no cluster); returns the exit status (0, PARTIAL or INTERNAL).
 
     Every output is checked first: none may exist unless ``force`` (or, with ``resume``, its job is done in
     the ledger and its inputs are unchanged, and then it is skipped). Failures are listed in job order, by
@@ -132,6 +133,13 @@ def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, res
         more = f" and {len(existing) - 3} more" if len(existing) > 3 else ""
         raise NormalkitError(f"{', '.join(existing[:3])}{more}: already exist" +
                              (" and are not done in the ledger" if resume else "") + " (use --force to replace them)")
+    if not todo:
+        print(f"0 job(s) to run, {skipped} already done", file=err, flush=True)
+        if ledger is not None:
+            ledger.close()
+        return 0
+    if callable(executor) and not hasattr(executor, "results"):
+        executor = executor()
     for j in todo:
         if not is_url(j.output):
             Path(local(j.output)).parent.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,7 @@ def _crashed(group: Sequence[Job], exc: BaseException) -> list[Result]:
 
 
 def _worker_init() -> None:
-    from ..cli import install_signal_handlers
+    from .._signals import install_signal_handlers
 
     install_signal_handlers()
 

@@ -1,7 +1,7 @@
-"""Jobs: one command of the CLI applied to named inputs, writing one output. Made from a manifest row or from a
-folder batch, validated by the command's own parser before anything runs, and run by :func:`run_group` (on a
-worker process, local or on a Dask cluster), which calls the CLI itself, so a job's output is byte for byte
-what the same command writes when typed.
+"""Jobs: one operation (:mod:`normalkit.ops`) applied to named inputs, writing one output. Made from a manifest
+row or from a folder batch, its options checked by their declarations (:meth:`Options.from_mapping`) before
+anything runs, and run by :func:`run_group` on a worker process (local or on a Dask cluster), which calls the
+operation itself: a job's output is byte for byte what the same command writes when typed.
 """
 
 from __future__ import annotations
@@ -13,34 +13,51 @@ import io
 import json
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ..errors import NormalkitError
+from ..options import Options
 
-#: The commands a batch can run, and the manifest columns that name their inputs (in argument order).
-INPUT_COLUMNS = {"generate": ("input",), "convert": ("input",), "check": ("input",), "tangents": ("input",),
-                 "bake": ("high", "low", "cage")}
-#: Options a job never takes from a manifest: the batch sets or owns them.
-RESERVED = {"output", "force", "json", "help", "debug", "ext", "scheduler", "workers", "ledger", "resume",
-            "retries"}
+
+def _frozen(value: Any) -> Any:
+    return tuple(_frozen(v) for v in value) if isinstance(value, (list, tuple)) else value
+
+
+def _json(value: Any) -> Any:
+    return [_json(v) for v in value] if isinstance(value, tuple) else value
 
 
 @dataclass(frozen=True)
 class Job:
-    """One command on its inputs; ``argv`` holds the options only (inputs and output are added when run)."""
+    """One operation on its inputs: what a worker needs, all of it JSON-safe (no argv, no parser)."""
 
     row: int  #: 1-based row in the manifest, or position in a folder batch
-    command: str
-    inputs: tuple[str, ...]  #: paths or URLs, in the command's argument order (bake: high..., "--low", low ...)
+    command: str  #: the operation's name
+    inputs: tuple[tuple[str, Any], ...]  #: (role, path or paths) in the operation's order: ("input", "a.png")
     output: str  #: path or URL
-    argv: tuple[str, ...] = ()
+    options: tuple[tuple[str, Any], ...] = ()  #: the options that differ from their defaults, as JSON values
     files: tuple[str, ...] = field(default=())  #: the input files (hashed for the ledger)
+
+    @classmethod
+    def make(cls, row: int, command: str, inputs: Mapping[str, Any], output: str,
+             options: Options | Mapping[str, Any] | None = None) -> Job:
+        values = options.changed() if isinstance(options, Options) else dict(options or {})
+        roles = tuple((r, _frozen(p)) for r, p in inputs.items() if p not in (None, "", [], ()))
+        files = tuple(f for _, p in roles for f in (p if isinstance(p, tuple) else (p,)))
+        return cls(row, command, roles, output, tuple((k, _frozen(v)) for k, v in values.items()), files)
+
+    @property
+    def option_values(self) -> dict[str, Any]:
+        """The options as JSON values (what the ledger records and the worker reads)."""
+        return {k: _json(v) for k, v in self.options}
 
     @property
     def key(self) -> str:
-        """What makes two jobs the same job: command, options and output (inputs are compared by content)."""
-        blob = json.dumps([self.command, list(self.argv), list(self.inputs), self.output])
+        """What makes two jobs the same job: operation, options and output (inputs are compared by content)."""
+        blob = json.dumps([self.command, self.option_values, [[r, _json(p)] for r, p in self.inputs], self.output])
         return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
@@ -57,84 +74,45 @@ class Result:
 
 
 # ---------------------------------------------------------------- making jobs
-def _options(parser) -> dict[str, object]:
-    """Manifest column name -> argparse action, for a command's parser (``min_z`` and ``min-z`` both work)."""
-    out = {}
-    for action in parser._actions:
-        for opt in action.option_strings:
-            if opt.startswith("--"):
-                name = opt[2:].replace("-", "_")
-                if name not in RESERVED:
-                    out[name] = action
-    return out
+def batch_operations() -> dict[str, Any]:
+    from ..ops import OPERATIONS
+
+    return {name: op for name, op in OPERATIONS.items() if op.batch}
 
 
-def _validate(parser, command: str, argv: list[str], where: str) -> None:
-    """Parse ``argv`` with the command's own parser; its one-line complaint becomes a NormalkitError."""
-    err = io.StringIO()
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            parser.parse_args(argv)
-    except SystemExit:
-        message = err.getvalue().strip().splitlines()[-1] if err.getvalue().strip() else "invalid options"
-        raise NormalkitError(f"{where}: {message.split('error: ', 1)[-1]}") from None
-
-
-def _row_argv(options: dict, row: dict[str, str], command: str, where: str) -> list[str]:
-    argv: list[str] = []
-    for name, value in row.items():
-        if value is None or str(value).strip() == "":
-            continue
-        action = options.get(name.replace("-", "_"))
-        if action is None:
-            raise NormalkitError(f"{where}: column {name!r} is no option of {command} "
-                                 f"(its options: {', '.join(sorted(options))})")
-        flag = action.option_strings[-1]
-        if action.nargs == 0:  # a switch
-            text = str(value).strip().lower()
-            if text not in ("1", "0", "true", "false", "yes", "no"):
-                raise NormalkitError(f"{where}: column {name!r}: expected true or false, got {value!r}")
-            if text in ("1", "true", "yes"):
-                argv.append(flag)
-        else:
-            argv += [flag, str(value).strip()]
-    return argv
-
-
-def job_from_row(row_no: int, row: dict[str, str], *, where: str) -> Job:
-    """A Job from one manifest row: ``command``, its input columns, ``output``, and option columns."""
-    from ..cli import command_parser
-
+def job_from_row(row_no: int, row: Mapping[str, Any], *, where: str) -> Job:
+    """A Job from one manifest row: ``command``, its input columns (the operation's roles), ``output``, and
+    option columns by name, checked by the options' declarations."""
     here = f"{where}: row {row_no}"
-    row = {k.strip(): ("" if v is None else str(v)) for k, v in row.items() if k is not None}
-    command = row.pop("command", "").strip()
-    if command not in INPUT_COLUMNS:
-        raise NormalkitError(f"{here}: command {command!r}: expected one of {', '.join(INPUT_COLUMNS)}")
-    output = row.pop("output", "").strip()
+    ops = batch_operations()
+    row = {str(k).strip(): ("" if v is None else v) for k, v in row.items() if k is not None}
+    command = str(row.pop("command", "")).strip()
+    if command not in ops:
+        from ..options import suggest
+
+        raise NormalkitError(f"{here}: command {command[:40]!r}: expected one of {', '.join(ops)}"
+                             f"{suggest(command, list(ops))}", option="command")
+    op = ops[command]
+    output = str(row.pop("output", "")).strip()
     if not output:
-        raise NormalkitError(f"{here}: no output")
-    sub = command_parser(command)
-    named = {c: row.pop(c, "").strip() for c in INPUT_COLUMNS[command] if c in row}
-    for other in {c for cols in INPUT_COLUMNS.values() for c in cols} - set(INPUT_COLUMNS[command]):
-        if row.get(other, "").strip():
-            raise NormalkitError(f"{here}: column {other!r} is not an input of {command}")
+        raise NormalkitError(f"{here}: no output", option="output")
+    named = {r: row.pop(r, "") for r in op.inputs}
+    for other in {r for o in ops.values() for r in o.inputs} - set(op.inputs):
+        if str(row.get(other, "")).strip():
+            raise NormalkitError(f"{here}: column {other!r} is not an input of {command}", option=other)
         row.pop(other, None)
-    options = _options(sub)
-    argv = _row_argv(options, row, command, here)
-    if command == "bake":
-        highs = [h for h in named.get("high", "").split(";") if h.strip()]
-        if not highs or not named.get("low"):
-            raise NormalkitError(f"{here}: a bake needs the columns high (paths separated by ;) and low")
-        inputs = ("--high", *highs, "--low", named["low"]) + (("--cage", named["cage"]) if named.get("cage") else ())
-        files = (*highs, named["low"]) + ((named["cage"],) if named.get("cage") else ())
-    else:
-        if not named.get("input"):
-            raise NormalkitError(f"{here}: no input")
-        inputs = files = (named["input"],)
-    job = Job(row_no, command, tuple(inputs), output, tuple(argv), tuple(files))
-    _validate(sub, command, [*job.inputs, "-o", output, *job.argv] if command != "check" else
-              [*job.inputs, *job.argv], here)
-    return job
+    inputs: dict[str, Any] = {}
+    for role, value in named.items():
+        paths = value if isinstance(value, list) else [p for p in str(value).split(";") if p.strip()] \
+            if role in op.many else [str(value)] if str(value).strip() else []
+        paths = [str(p).strip() for p in paths]
+        if not paths and role not in op.optional:
+            raise NormalkitError(f"{here}: no {role}" + (" (paths separated by ;)" if role in op.many else ""),
+                                 option=role)
+        if paths:
+            inputs[role] = paths if role in op.many else paths[0]
+    options = op.options.from_mapping(row, where=here)
+    return Job.make(row_no, command, inputs, output, options)
 
 
 def read_manifest(path: str | os.PathLike) -> list[Job]:
@@ -150,13 +128,11 @@ def read_manifest(path: str | os.PathLike) -> list[Job]:
                 continue
             try:
                 obj = json.loads(line)
-            except json.JSONDecodeError as exc:
-                raise NormalkitError(f"{p}: row {no}: not JSON ({exc.msg})") from None
+            except (json.JSONDecodeError, RecursionError) as exc:
+                raise NormalkitError(f"{p}: row {no}: not JSON ({getattr(exc, 'msg', 'nested too deep')})") from None
             if not isinstance(obj, dict):
                 raise NormalkitError(f"{p}: row {no}: expected a JSON object")
-            rows.append((no, {k: "" if v is None else (str(v).lower() if isinstance(v, bool) else
-                                                       ";".join(v) if isinstance(v, list) else str(v))
-                              for k, v in obj.items()}))
+            rows.append((no, obj))
     elif p.suffix.lower() == ".csv":
         reader = csv.DictReader(io.StringIO(text))
         if not reader.fieldnames or "command" not in [f.strip() for f in reader.fieldnames]:
@@ -205,26 +181,30 @@ def _open(path: str, mode: str):
 
 @contextlib.contextmanager
 def _staged(job: Job):
-    """Local paths for the job's inputs and output: URLs (s3://, gs://, ... through fsspec) are copied in and
-    the output copied out under a temporary name, then moved into place."""
+    """Local paths for the job's inputs (by role) and output: URLs (s3://, gs://, ... through fsspec) are copied
+    in and the output copied out under a temporary name, then moved into place."""
     import tempfile
 
+    def mapped(value: Any, where: dict[str, str]) -> Any:
+        return [where.get(p, p) for p in value] if isinstance(value, tuple) else where.get(value, value)
+
     if not any(is_url(p) for p in (*job.files, job.output)):
-        yield [local(p) if p in job.files else p for p in job.inputs], local(job.output)
+        plain = {f: local(f) for f in job.files}
+        yield {r: mapped(p, plain) for r, p in job.inputs}, local(job.output)
         return
     import fsspec
 
     with tempfile.TemporaryDirectory(prefix="normalkit-job-") as tmp:
-        mapping = {}
+        where = {}
         for i, src in enumerate(job.files):
             dst = os.path.join(tmp, f"in{i}_{os.path.basename(src)}")
             if is_url(src):
                 fsspec.open(src).fs.get(src, dst)
             else:
                 dst = local(src)
-            mapping[src] = dst
+            where[src] = dst
         out = os.path.join(tmp, "out_" + os.path.basename(job.output)) if is_url(job.output) else local(job.output)
-        yield [mapping.get(p, p) for p in job.inputs], out
+        yield {r: mapped(p, where) for r, p in job.inputs}, out
         if is_url(job.output):
             fs = fsspec.open(job.output).fs
             partial = job.output + ".partial"
@@ -233,32 +213,36 @@ def _staged(job: Job):
 
 
 def run_job(job: Job) -> Result:
-    """Run one job through the CLI; bad input is a "failed" result, never an exception."""
-    from ..cli import main
+    """Run one job by calling its operation; bad input is a "failed" result (the error's message, as data),
+    an internal error a "crashed" one, never an exception (an interrupt stops the worker's group)."""
+    from ..ops import OPERATIONS
 
     t0 = time.perf_counter()
-    out, err = io.StringIO(), io.StringIO()
+
+    def end(status: str, error: str = "", digest: str = "") -> Result:
+        return Result(job.key, job.row, job.output, status, error, digest, digests, round(time.perf_counter() - t0, 4))
+
+    digests: dict[str, str] = {}
     try:
         digests = {f: sha256_file(f) for f in job.files}
     except OSError as exc:
-        return Result(job.key, job.row, job.output, "failed", f"{exc.filename or job.files}: {exc.strerror}")
-    with _staged(job) as (inputs, output):
-        if job.command == "check":
-            code = main(["check", *inputs, *job.argv, "--json"], stdout=out, stderr=err)
-            if code == 0:
-                from ..io._atomic import atomic_path
-
-                with atomic_path(output, overwrite=True) as tmp:
-                    tmp.write_text(out.getvalue())
-        else:  # the batch checked before it started that no output existed unless --force: replace our own
-            code = main([job.command, *inputs, "-o", output, *job.argv, "--force"], stdout=out, stderr=err)
-    if code >= 128:  # the job was interrupted (Ctrl-C reaches every process): no result, nothing left behind
-        raise KeyboardInterrupt
-    lines = [ln for ln in err.getvalue().splitlines() if "error" in ln] or err.getvalue().splitlines()[-1:]
-    message = lines[-1].split("error: ", 1)[-1] if lines else ""
-    status = "done" if code == 0 else "failed" if code in (1, 2) else "crashed"
-    return Result(job.key, job.row, job.output, status, "" if code == 0 else message,
-                  sha256_file(job.output) if code == 0 else "", digests, round(time.perf_counter() - t0, 4))
+        return end("failed", f"{exc.filename or job.files}: {exc.strerror}")
+    op = OPERATIONS[job.command]
+    try:
+        options = op.options.from_mapping(job.option_values)
+        with _staged(job) as (inputs, output):
+            # the batch checked before it started that no output existed unless --force: replace our own
+            result = op.run(inputs, output, options, overwrite=True)
+    except NormalkitError as exc:
+        return end("failed", str(exc))
+    except OSError as exc:
+        return end("failed", f"{exc.filename or job.output}: {exc.strerror or exc}")
+    except MemoryError:
+        return end("failed", "out of memory (lower NORMALKIT_MAX_PIXELS to refuse such inputs up front)")
+    except Exception as exc:  # a bug: the batch goes on, the job is listed as crashed
+        return end("crashed", f"internal error: {type(exc).__name__}: {exc}"[:300])
+    digest = sha256_file(job.output)
+    return end("failed", result.failed, digest) if result.failed else end("done", "", digest)
 
 
 def run_group(jobs: list[Job], threads: int | None = None) -> list[Result]:

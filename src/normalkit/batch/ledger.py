@@ -70,7 +70,7 @@ class Ledger:
         if self._fh is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open for the batch
-        rec = {"key": job.key, "row": job.row, "command": job.command, "options": list(job.argv),
+        rec = {"key": job.key, "row": job.row, "command": job.command, "options": job.option_values,
                "inputs": {f: {"sha256": result.input_sha256.get(f, ""), "fingerprint": fingerprint(f)}
                           for f in job.files},
                "output": job.output, "output_sha256": result.output_sha256, "status": result.status,

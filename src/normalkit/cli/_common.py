@@ -1,6 +1,6 @@
-"""What every command shares: option types that check ranges where they are parsed, output checks made
-before any work, the translation of API names into option names, JSON that stays JSON, and the note
-printed when numba compiles the kernels for the first time.
+"""What every command shares: the parser that errs in one line, options added from their declarations, messages
+in the CLI's words, printing an operation's result, JSON that stays JSON, and the note printed when numba
+compiles the kernels for the first time.
 
 Every check raises :class:`~normalkit.errors.NormalkitError` (exit status 2) or ``argparse.ArgumentTypeError``
 (argparse turns it into one line naming the option, also exit 2).
@@ -9,65 +9,14 @@ Every check raises :class:`~normalkit.errors.NormalkitError` (exit status 2) or 
 from __future__ import annotations
 
 import argparse
-import contextlib
+import functools
 import json
 import math
 import os
 import re
-from collections.abc import Iterable, Iterator
-from pathlib import Path
 from typing import IO, Any
 
-from ..errors import NormalkitError
-
-
-# ---------------------------------------------------------------- option types
-def number(*, lo: float | None = None, hi: float | None = None, lo_open: bool = False, hi_open: bool = False):
-    """An argparse type: a finite float in [lo, hi] (open ends where asked)."""
-
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-        below = lo is not None and (v <= lo if lo_open else v < lo)
-        above = hi is not None and (v >= hi if hi_open else v > hi)
-        if below or above:
-            left = "" if lo is None else ("(" if lo_open else "[") + f"{lo:g}"
-            right = "" if hi is None else f"{hi:g}" + (")" if hi_open else "]")
-            want = f"a number in {left or '(-inf'}, {right or 'inf)'}"
-            raise argparse.ArgumentTypeError(f"expected {want}, got {text!r}")
-        return v
-
-    return parse
-
-
-def whole(*, lo: int, hi: int):
-    """An argparse type: a whole number from lo to hi."""
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"expected a whole number from {lo} to {hi}, got {text!r}")
-        return v
-
-    return parse
-
-
-def vector(text: str, count: int, what: str) -> Any:
-    """``count`` finite comma-separated numbers, or a NormalkitError naming ``what``."""
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        values = ()
-    if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise NormalkitError(f"{what}: expected {count} finite comma-separated numbers, got {text!r}")
-    return values
+from ..options import Options, add_arguments
 
 
 # ---------------------------------------------------------------- parser that errs in one line
@@ -83,62 +32,83 @@ class Parser(argparse.ArgumentParser):
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
-    """Examples kept as written (epilogs); each option's default after its help, where it has one."""
+    """Examples kept as written (epilogs); each option's default after its help, where the declaration did not
+    already say it (options declared in :mod:`normalkit.options` do)."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
-        if action.default not in (None, False, argparse.SUPPRESS) and "%(default)" not in text and \
+        if action.default not in (None, False, argparse.SUPPRESS) and "default" not in text and \
                 action.option_strings:
             text += " (default: %(default)s)"
         return text
 
 
+def add_options(parser: argparse.ArgumentParser, cls: type[Options], *, skip: tuple[str, ...] = ()) -> None:
+    """The options of an operation, from their one declaration."""
+    add_arguments(parser, cls, skip=skip)
+
+
+def force_option(parser: argparse.ArgumentParser, what: str = "replace existing output files") -> None:
+    parser.add_argument("--force", action="store_true", help=what)
+
+
 # ---------------------------------------------------------------- messages in the CLI's words
-#: API parameter names as the command line spells them. Messages from the library start with the
-#: parameter name ("min_z: expected ..."); the CLI says the option instead.
-OPTION_NAMES = {
-    "strength": "--strength", "kernel": "--kernel", "edges": "--edges", "scales": "--scales/--detail",
-    "min_z": "--min-z", "blur": "--blur", "source": "--source", "bits": "--bits", "y": "--y",
-    "compression": "--compression", "size": "--size", "extrusion": "--extrusion", "max_distance": "--max-distance",
-    "samples": "--samples", "padding": "--padding", "points": "--verify-points", "method": "--method",
-    "uv_scale": "--uv-scale", "fov": "--fov", "ortho": "--ortho",
-}
+#: Inputs and outputs of the operations, as the command line spells them (options come from declarations).
+_ROLES = {"output": "-o", "report": "--report", "normal_map": "--normal-map", "albedo": "--albedo",
+          "high": "--high", "low": "--low", "cage": "--cage", "scheduler": "--scheduler", "ledger": "--ledger"}
 _PHRASES = {"overwrite=True": "--force", "max_pixels= or NORMALKIT_MAX_PIXELS": "NORMALKIT_MAX_PIXELS"}
 
 
+@functools.cache
+def option_flags() -> dict[str, str]:
+    """API name -> command-line spelling, for every declared option of every operation."""
+    from ..ops import OPERATIONS
+
+    flags = dict(_ROLES)
+    for op in OPERATIONS.values():
+        for o in op.options.declarations():
+            if o.spec.exclusive and o.name in ("detail", "scales"):
+                flags[o.name] = "--scales/--detail" if o.name == "scales" else o.flag
+            else:
+                flags.setdefault(o.name, o.flag)
+    return flags
+
+
 def cli_message(message: str) -> str:
-    """A library message with API names replaced by the options a user of the CLI types."""
-    m = re.match(r"(\w+):", message)
-    if m and m.group(1) in OPTION_NAMES:
-        message = OPTION_NAMES[m.group(1)] + message[m.end(1):]
+    """A library message with API names replaced by the options a user of the CLI types: messages start with
+    the option's name ("min_z: expected ..."), the CLI says ``--min-z``."""
+    flags = option_flags()
+    parts = message.split(": ")
+    for i, part in enumerate(parts[:3]):  # "min_z: ...", or after the file it concerns: "a.png: blur: ..."
+        if re.fullmatch(r"row \d+", part):
+            break  # a manifest's row: what follows names its columns, as the manifest spells them
+        word = part.split(" ", 1)[0]
+        if word in flags:
+            parts[i] = flags[word] + part[len(word):]
+            break
+    message = ": ".join(parts)
     for api, cli in _PHRASES.items():
         message = message.replace(api, cli)
-    return message
+    return re.sub(r"\bnot allowed with (\w+)\b", lambda m: f"not allowed with {flags.get(m.group(1), m.group(1))}",
+                  message)
 
 
-@contextlib.contextmanager
-def about(name: str) -> Iterator[None]:
-    """Errors raised inside name ``name`` (an option or a file), unless they already do."""
-    try:
-        yield
-    except NormalkitError as exc:
-        text = str(exc)
-        if name in text:
-            raise
-        raise NormalkitError(f"{name}: {cli_message(text)}") from None
-
-
-# ---------------------------------------------------------------- outputs, checked before any work
-def check_output(path: str | os.PathLike, *, suffixes: Iterable[str], force: bool, what: str = "-o") -> Path:
-    """Refuse an output that cannot be written, before the work: its suffix, its folder, an existing file."""
-    from ..io._atomic import check_writable
-
-    p = Path(path)
-    allowed = tuple(suffixes)
-    if p.suffix.lower() not in allowed:
-        raise NormalkitError(f"{what} {p}: cannot write suffix {p.suffix or '(none)'!r}; expected one of "
-                             f"{', '.join(allowed)}")
-    return check_writable(p, overwrite=force)
+# ---------------------------------------------------------------- results
+def show(result: Any, out: IO[str], err: IO[str], *, as_json: bool = False) -> int:
+    """Print an operation's result: notes and warnings on standard error, what it wrote (or its report as one
+    JSON object) on standard output. The exit status: 1 when the result counts as failed, else 0."""
+    for note in result.notes:
+        print(f"note: {note}", file=err)
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=err)
+    if as_json:
+        dump_json(result.report, out)
+    elif result.summary:
+        print(result.summary, file=out)
+    if result.failed:
+        print(f"{result.failed}", file=err)
+        return 1
+    return 0
 
 
 # ---------------------------------------------------------------- JSON

@@ -10,8 +10,8 @@ from .normals import (
     normals_from_height,
     preload,
 )
-from .options import DEFAULTS, MAX_BANDS, GenerateDefaults
+from .options import DEFAULTS, MAX_BANDS, GenerateOptions
 
-__all__ = ["DEFAULTS", "DETAIL_PRESETS", "EDGES", "KERNELS", "MAX_BANDS", "SOURCES", "GenerateDefaults",
+__all__ = ["DEFAULTS", "DETAIL_PRESETS", "EDGES", "KERNELS", "MAX_BANDS", "SOURCES", "GenerateOptions",
            "band_sigma", "dequantize_height", "height_from_image", "normals_from_gradient", "normals_from_height",
            "preload"]

@@ -6,10 +6,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NormalkitError
-from .options import DEFAULTS
+from .options import DEFAULTS, SOURCES
 
 #: The ways a height can be taken from an image's channels.
-SOURCES = ("luminance", "average", "max", "min", "r", "g", "b", "alpha")
 _LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)  # Rec. 709 weights, on the stored values
 
 

@@ -1,4 +1,5 @@
-"""The defaults of normal-map generation: one definition, read by the API, the CLI and the studio.
+"""The options of normal-map generation, declared once (:mod:`normalkit.options`): the API's defaults, the CLI's
+``generate`` options, the batch manifest's columns and the studio's controls all come from :class:`GenerateOptions`.
 
 ``strength`` 8 is chosen for a *typical* input: an 8-bit photo or colour texture of 512² to 2048² used as
 height (luminance in [0, 1]). On the base-colour textures of the glTF test assets (DamagedHelmet 2048²,
@@ -9,27 +10,65 @@ See docs/conventions.md ("Height and strength").
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
-
-@dataclass(frozen=True)
-class GenerateDefaults:
-    strength: float = 8.0
-    kernel: str = "sobel"
-    edges: str = "wrap"
-    source: str = "luminance"
-    blur: float = 0.0
-    min_z: float = 0.0
-    y: str = "opengl"
-    bits: int = 8
-    compression: int = 1
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-DEFAULTS = GenerateDefaults()
+from ..options import Options, option
 
 #: At most this many detail bands (band i blurs with sigma 2^(i-1): 8 bands reach sigma 64;
 #: a blur costs O(sigma) per texel).
 MAX_BANDS = 8
+KERNEL_NAMES = ("central", "sobel", "sobel5", "scharr", "prewitt")
+SOURCES = ("luminance", "average", "max", "min", "r", "g", "b", "alpha")
+EDGES = ("wrap", "clamp")
+GREEN = ("opengl", "directx")
+#: Named weights for the detail bands; band i is the height blurred with sigma 0, 1, 2, 4, 8 ... texels.
+DETAIL_PRESETS: dict[str, tuple[float, ...]] = {
+    "none": (1.0,),
+    "fine": (0.7, 0.3),
+    "medium": (0.4, 0.3, 0.2, 0.1),
+    "coarse": (0.1, 0.2, 0.3, 0.4),
+    "all": (0.2, 0.2, 0.2, 0.2, 0.2),
+}
+_SLIDER = "slider"
+
+
+@dataclass(frozen=True)
+class GenerateOptions(Options):
+    """How ``normalkit generate`` turns an image into a normal map (docs/conventions.md, "Height and strength")."""
+
+    operation = "generate"
+
+    strength: float = option(8.0, "k: n ~ (-k dh/dx, -k dh/dy, 1), derivatives per texel (negative: as --invert)",
+                             control={"widget": _SLIDER, "min": 0, "max": 64, "step": 0.1, "label": "Strength"})
+    blur: float = option(0.0, "Gaussian pre-blur sigma (at most the image's size)", lo=0, unit="texels",
+                         metavar="SIGMA", control={"widget": _SLIDER, "max": 16, "step": 0.1, "label": "Blur"})
+    min_z: float = option(0.0, "limit slopes so that n.z >= Z", lo=0, hi=1, hi_open=True, metavar="Z",
+                          control={"widget": _SLIDER, "max": 0.99, "step": 0.01, "label": "Min z"})
+    kernel: str = option("sobel", "derivative kernel; all have unit gain on a ramp, so they differ in noise, not look",
+                         choices=KERNEL_NAMES, control={"label": "Kernel"})
+    source: str = option("luminance", "how colour becomes height", choices=SOURCES, control={"label": "Height from"})
+    detail: str | None = option(None, "detail preset: weights of bands blurred with sigma 0, 1, 2, 4, ...",
+                                choices=tuple(DETAIL_PRESETS), exclusive="detail", control={"label": "Detail"})
+    scales: tuple[float, ...] | None = option(None, "weights of detail bands (sigma 0, 1, 2, 4, ...)",
+                                              metavar="W1,W2,...", exclusive="detail", max_items=MAX_BANDS,
+                                              control={"label": "Or band weights (sigma 0, 1, 2, 4 ...)",
+                                                       "placeholder": "e.g. 1,0.5,0.25"})
+    edges: str = option("wrap", "wrap: tileable (seamless output); clamp: one-sided differences at the border",
+                        choices=EDGES, control={"label": "Edges"})
+    y: str = option("opengl", "green convention written (directx: green down)", choices=GREEN,
+                    control={"label": "Green"})
+    invert: bool = option(False, "dark is high", control={"label": "Invert (dark is high)"})
+    dequantize: bool = option(False, "smooth away 8-bit terraces in the height",
+                              control={"label": "Dequantise 8-bit terraces"})
+    dither: bool = option(False, "dither 8-bit output (grain instead of banding)",
+                          control={"label": "Dither 8-bit output"})
+    bits: int = option(8, "integer output depth", choices=(8, 16), control={"label": "Bits", "panel": "download"})
+    compression: int = option(1, "PNG deflate level (0 stores, 1 fast, 9 small)", lo=0, hi=9, metavar="LEVEL")
+
+    @property
+    def weights(self) -> str | tuple[float, ...] | None:
+        """The detail bands: a preset's name, weights, or None (one band)."""
+        return self.detail or self.scales
+
+
+DEFAULTS = GenerateOptions()

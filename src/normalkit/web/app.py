@@ -11,23 +11,66 @@ from __future__ import annotations
 import base64
 import contextlib
 import functools
-import io
-import json
 import threading
 from importlib import resources
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
+from pydantic import Field
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from ..errors import NormalkitError
+from ..generate.options import GenerateOptions
+from ..ops.maps import CheckOptions, ConvertOptions
+from ..options import declarations, from_model, query_model, schema
 from . import session as S
 
 MAX_UPLOAD_BYTES = 256 << 20
 PREVIEW_SIZES = (256, 512, 1024, 2048, 4096, 8192, 16384)
 MESHES = ("sphere", "cube", "cylinder", "torus", "plane")
+
+_SHORT: dict[str, Any] = {"max_length": 200, "pattern": r"^[\x20-\x7e]*$"}
+#: The query of every map route: the generate options (from their declarations) and the page's own fields.
+MapQuery: Any = query_model(GenerateOptions, name="MapQuery", extra={
+    "image": (str, Field("", description="image id (from /api/state or an upload)", **_SHORT)),
+    "view": (str | None, Field(None, description="the page's view id: previews of one view supersede each other",
+                               **_SHORT)),
+    "seq": (int | None, Field(None, ge=0, description="the preview's sequence number in its view")),
+    "max": (int | None, Field(None, description=f"reduced preview: longest side, one of {PREVIEW_SIZES}")),
+    "format": (str, Field("png", description=f"download format: {', '.join(S.FORMATS)}", **_SHORT)),
+})
+ConvertQuery: Any = query_model(ConvertOptions, name="ConvertQuery", extra={
+    "name": (str, Field("map.png", description="the uploaded file's name", **_SHORT))})
+CheckQuery: Any = query_model(CheckOptions, name="CheckQuery", extra={
+    "name": (str, Field("map.png", description="the uploaded file's name", **_SHORT))})
+if TYPE_CHECKING:  # models made at run time: to a type checker they are Any
+    Q = Any
+    CheckQ = Any
+    ConvertQ = Any
+else:  # a route's parameters, as FastAPI reads them from the query string
+    Q = Annotated[MapQuery, Query()]
+    CheckQ = Annotated[CheckQuery, Query()]
+    ConvertQ = Annotated[ConvertQuery, Query()]
+_ALL_DECLARED = {o.name: o for cls in (GenerateOptions, ConvertOptions, CheckOptions) for o in declarations(cls)}
+
+
+def validation_message(exc: RequestValidationError) -> str:
+    """The first problem of a request, in the words of the option's declaration where it is one
+    ("min_z: expected a number in [0, 1), got '1'"), else Pydantic's, with the field's name."""
+    for problem in exc.errors():
+        field = str(problem.get("loc", ("", "?"))[-1])
+        o = _ALL_DECLARED.get(field)
+        if o is not None and "input" in problem:
+            try:
+                o.parse(str(problem["input"]))
+            except NormalkitError as ours:
+                return str(ours)
+        return f"{field}: {problem.get('msg', 'invalid')}"
+    return "invalid request"
 
 
 def webgl_source(name: str, defines: tuple[str, ...] = ()) -> str:
@@ -92,30 +135,24 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
 
     @app.exception_handler(NormalkitError)
     async def bad_input(request: Request, exc: NormalkitError):  # noqa: ARG001
-        from ..cli._common import cli_message
+        return error(400, str(exc))  # options by their API names (min_z), as the query spells them
 
-        return error(400, cli_message(str(exc)))  # the options by the names the command line gives them
+    @app.exception_handler(RequestValidationError)
+    async def bad_query(request: Request, exc: RequestValidationError):  # noqa: ARG001
+        return error(422, validation_message(exc))  # the field's name first, as the query spells it
 
     app.add_middleware(_Guard, origins=origins, token=session.token)
 
-    def query(request: Request) -> dict[str, str]:
-        q = dict(request.query_params)
-        for k, v in q.items():
-            if not v.isascii() or len(v) > 200:
-                raise NormalkitError(f"{k[:20]}: expected a short ASCII value")
-        return q
-
-    def superseded(q: dict[str, str]) -> bool:
+    def superseded(q: Any) -> bool:
         """A preview request older than one already seen for the same view: drop it, nothing queues."""
-        view, seq = q.get("view"), q.get("seq")
-        if not view or not seq or not seq.isdigit():
+        if not q.view or q.seq is None:
             return False
         with seq_lock:  # keyed by the page's own view id: another page (or a reload) has its own sequence
-            if int(seq) < latest.get(view, -1):
+            if q.seq < latest.get(q.view, -1):
                 return True
             if len(latest) > 1000:
                 latest.clear()
-            latest[view] = int(seq)
+            latest[q.view] = q.seq
         return False
 
     busy = {"n": 0}
@@ -146,13 +183,12 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         return Response(encode_png(np.ascontiguousarray(a), compression=0), media_type="image/png",
                         headers={"Cache-Control": "no-store"})
 
-    def size_of(q: dict[str, str]) -> int | None:
-        m = q.get("max", "")
-        if not m:
+    def size_of(q: Any) -> int | None:
+        if q.max is None:
             return None
-        if not m.isdigit() or int(m) not in PREVIEW_SIZES:
-            raise NormalkitError(f"max: expected one of {', '.join(map(str, PREVIEW_SIZES))}")
-        return int(m)
+        if q.max not in PREVIEW_SIZES:
+            raise NormalkitError(f"max: expected one of {', '.join(map(str, PREVIEW_SIZES))}", option="max")
+        return int(q.max)
 
     @app.get("/", response_class=HTMLResponse)
     def page():
@@ -195,18 +231,12 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
 
     @app.get("/api/state")
     def state():
-        """Images (id, name, size), the generate options' defaults and choices, the formats."""
-        from ..cli import command_parser
-
-        options = {}
-        for action in command_parser("generate")._actions:
-            name = action.dest
-            if name in S.GENERATE_OPTIONS:
-                options[name] = {"default": action.default, "choices": list(action.choices or []) or None,
-                                 "help": action.help}
+        """Images (id, name, size), the options' schema (what the page builds its controls from: name, kind,
+        default, range or choices, help, control), the formats and the meshes."""
         images = [{"id": e.id, "name": e.name, "width": int(e.pixels.shape[1]), "height": int(e.pixels.shape[0])}
                   for e in session.images.values()]
-        return {"images": images, "options": options, "formats": list(S.FORMATS), "meshes": list(MESHES)}
+        return {"images": images, "options": schema(GenerateOptions), "convert": schema(ConvertOptions),
+                "formats": list(S.FORMATS), "meshes": list(MESHES)}
 
     @app.post("/api/images")
     async def upload(request: Request, name: str = "upload.png"):
@@ -216,26 +246,26 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         return {"id": entry.id, "name": entry.name, "width": int(entry.pixels.shape[1]),
                 "height": int(entry.pixels.shape[0])}
 
-    def the_map(request: Request, *, rgba: bool):
+    def the_map(q: Any, *, rgba: bool):
         """The map for the request's options (8 bits), or None when a newer request superseded it."""
-        q = query(request)
+        options = from_model(GenerateOptions, q)
         if superseded(q):
             return None
-        entry = session.get(q.get("image", ""))
+        entry = session.get(q.image)
         with cores_shared():
-            return S.normals(entry, {**q, "bits": "8"}, max_size=size_of(q), rgba=rgba)[0]
+            return S.normals(entry, options, max_size=size_of(q), rgba=rgba)
 
     @app.get("/api/map.png")
-    def map_png(request: Request):
+    def map_png(q: Q):
         """The normal map for the options (8 bits, in the convention asked), full size unless ``max``."""
-        n = the_map(request, rgba=False)
+        n = the_map(q, rgba=False)
         return Response(status_code=204) if n is None else png(n)
 
     @app.get("/api/map.rgba")
-    def map_rgba(request: Request):
+    def map_rgba(q: Q):
         """The same map as /api/map.png, as raw RGBA bytes (alpha 255) with its size in two headers: no
         encoding here and no decoding in the page, which matters for a 4096² map (64 MB on 127.0.0.1)."""
-        rgba = the_map(request, rgba=True)
+        rgba = the_map(q, rgba=True)
         if rgba is None:
             return Response(status_code=204)
         h, w = rgba.shape[:2]
@@ -251,24 +281,22 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
                                           "X-Normalkit-Width": str(w), "X-Normalkit-Height": str(h)})
 
     @app.get("/api/height.png")
-    def height_png(request: Request):
+    def height_png(q: Q):
         """The height the map is made from, as 8-bit grey."""
-        from ..cli.maps import height_for
         from ..generate.height import to_unit_float
+        from ..ops.maps import height_for
 
-        q = query(request)
+        options = from_model(GenerateOptions, q)
         if superseded(q):
             return Response(status_code=204)
-        entry = session.get(q.get("image", ""))
-        args = S.parse(q)
-        h = to_unit_float(np.asarray(height_for(entry.pixels, args)))
+        entry = session.get(q.image)
+        h = to_unit_float(np.asarray(height_for(entry.pixels, options)))
         return png(np.round(np.clip(h, 0, 1) * 255).astype(np.uint8))
 
     @app.get("/api/albedo.png")
-    def albedo_png(request: Request):
+    def albedo_png(image: Annotated[str, Query(max_length=200)] = ""):
         """The image as 8-bit sRGB colour (for the lit views)."""
-        q = query(request)
-        a = session.get(q.get("image", "")).pixels
+        a = session.get(image).pixels
         if a.dtype != np.uint8:
             a = np.round(np.clip(a / (65535.0 if a.dtype == np.uint16 else 1.0), 0, 1) * 255).astype(np.uint8)
         rgb = a[..., :3] if a.ndim == 3 and a.shape[2] >= 3 else np.repeat((a if a.ndim == 2 else a[..., 0])[..., None],
@@ -276,53 +304,50 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         return png(rgb)
 
     @app.get("/api/download")
-    def download(request: Request, format: str = "png"):  # noqa: A002 - the query parameter's name
+    def download(q: Q):
         """The file ``normalkit generate`` writes for these options (byte for byte), named <stem>_normal.<ext>."""
-        q = query(request)
-        data, name = S.download(session.get(q.get("image", "")), q, format)
-        media = {"png": "image/png", "tga": "image/x-tga", "tif": "image/tiff", "exr": "image/x-exr"}[format]
+        data, name = S.download(session.get(q.image), from_model(GenerateOptions, q), q.format)
+        media = {"png": "image/png", "tga": "image/x-tga", "tif": "image/tiff", "exr": "image/x-exr"}[q.format]
         return Response(data, media_type=media, headers={"Content-Disposition": f'attachment; filename="{name}"'})
 
     @app.get("/api/command")
-    def command(request: Request, format: str = "png"):  # noqa: A002
+    def command(q: Q):
         """The equivalent command line."""
-        q = query(request)
-        S.parse(q)
-        return {"command": S.command_line(session.get(q.get("image", "")), q, format)}
+        return {"command": S.command_line(session.get(q.image), from_model(GenerateOptions, q), q.format)}
+
+    def upload_named(entry: S.Entry, exc: NormalkitError) -> NormalkitError:
+        return NormalkitError(str(exc).replace(str(entry.path), entry.name), option=exc.option, file=entry.name)
 
     @app.post("/api/check")
-    async def check(request: Request, name: str = "map.png"):
-        """``normalkit check`` of the uploaded normal map."""
-        from ..cli import main
+    async def check(request: Request, q: CheckQ):
+        """``normalkit check`` of the uploaded normal map (the same operation, its JSON report)."""
+        from ..ops import check as check_map
 
+        options = from_model(CheckOptions, q)
         data = await _body(request)
-        entry = session.add_upload(name, data)
-        out, err = io.StringIO(), io.StringIO()
-        code = main(["check", str(entry.path), "--json"], stdout=out, stderr=err)
+        entry = session.add_upload(q.name, data)
         session.images.pop(entry.id, None)
-        if code != 0:
-            raise NormalkitError(err.getvalue().strip().split("error: ", 1)[-1].replace(str(entry.path), entry.name))
-        report = json.loads(out.getvalue())
+        try:
+            report = check_map(entry.path, None, options).report
+        except NormalkitError as exc:
+            raise upload_named(entry, exc) from None
         report["file"] = entry.name
         return report
 
     @app.post("/api/convert")
-    async def convert(request: Request, name: str = "map.png", to: str = "opengl", bits: str = "8",
-                      renormalize: str = "0", source: str = ""):
+    async def convert(request: Request, q: ConvertQ):
         """``normalkit convert`` of the uploaded normal map (flip green, renormalise, bit depth), as PNG."""
-        from ..cli import main
+        from ..ops import convert as convert_map
 
-        words = ["--to", to, "--bits", bits] + (["--renormalize"] if renormalize == "1" else []) + \
-            (["--from", source] if source else [])
+        options = from_model(ConvertOptions, q)
         data = await _body(request)
-        entry = session.add_upload(name, data)
+        entry = session.add_upload(q.name, data)
         session.images.pop(entry.id, None)
-        out = entry.path.with_name(f"{entry.path.stem}_{to}.png")
-        err = io.StringIO()
-        code = main(["convert", str(entry.path), "-o", str(out), *words], stdout=io.StringIO(), stderr=err)
-        if code != 0:
-            raise NormalkitError(err.getvalue().strip().splitlines()[-1].split("error: ", 1)[-1]
-                                 .replace(str(entry.path), entry.name))
+        out = entry.path.with_name(f"{entry.path.stem}_{options.to}.png")
+        try:
+            convert_map(entry.path, out, options)
+        except NormalkitError as exc:
+            raise upload_named(entry, exc) from None
         return Response(out.read_bytes(), media_type="image/png",
                         headers={"Content-Disposition": f'attachment; filename="{out.name}"'})
 
@@ -337,8 +362,8 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
         import tempfile
         from pathlib import Path
 
-        from ..cli.meshes import _scene_mesh
         from ..mesh import vertex_normals
+        from ..ops.meshes import scene_mesh
         from ..tangents import compute_tangents
 
         data = await _body(request)
@@ -347,7 +372,7 @@ def create_app(session: S.Session, *, host: str = "127.0.0.1", port: int = 8765)
             path = Path(tmp) / safe
             path.write_bytes(data)
             try:
-                m = _scene_mesh(str(path), "model")
+                m = scene_mesh(str(path), "model")
             except NormalkitError as exc:
                 raise NormalkitError(str(exc).replace(str(path), safe)) from None
         if not m.uvs:

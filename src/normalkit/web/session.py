@@ -1,15 +1,13 @@
 """The studio's state, kept on the server: the images (from the command line, uploads, the built-in textures),
 each with an id, a name and its file on disk, and the functions that turn options into maps.
 
-Options arrive as query parameters named like the command's options (``strength``, ``min_z``, ``detail``...)
-and are parsed by ``normalkit generate``'s own parser: one definition of names, defaults and valid values for
-the CLI, the API and the page, and the "equivalent command" the page shows is that parser's input.
+Options arrive as :class:`~normalkit.generate.options.GenerateOptions` (the app validates the query with the
+model made from its declarations); maps are made by :mod:`normalkit.ops`' own functions, and the "equivalent
+command" the page shows is those options' command-line words.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import re
 import secrets
 import shutil
@@ -21,11 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import NormalkitError
+from ..generate.options import DEFAULTS, GenerateOptions
 
-#: Query parameters that are options of ``normalkit generate`` (the rest are the page's own).
-GENERATE_OPTIONS = ("strength", "kernel", "blur", "detail", "scales", "source", "invert", "dequantize", "edges",
-                    "min_z", "dither", "y", "bits")
-SWITCHES = ("invert", "dequantize", "dither")
 FORMATS = {"png": ".png", "tga": ".tga", "tif": ".tif", "exr": ".exr"}
 _height_lock = threading.Lock()
 
@@ -102,66 +97,34 @@ class Session:
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
-# ---------------------------------------------------------------- options, as the command has them
-def command_words(query: dict[str, str]) -> list[str]:
-    """The options of ``normalkit generate`` that the query sets, as command-line words."""
-    words: list[str] = []
-    for name in GENERATE_OPTIONS:
-        value = query.get(name)
-        if value is None or value == "":
-            continue
-        flag = "--" + name.replace("_", "-")
-        if name in SWITCHES:
-            if value not in ("0", "1", "true", "false"):
-                raise NormalkitError(f"{name}: expected 0 or 1, got {value[:20]!r}")
-            if value in ("1", "true"):
-                words.append(flag)
-        else:
-            words += [flag, value]
-    return words
-
-
-def parse(query: dict[str, str]):
-    """The namespace ``normalkit generate`` would get, or a NormalkitError naming the bad option."""
-    from ..cli import command_parser
-
-    words = command_words(query)
-    err = io.StringIO()
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            return command_parser("generate").parse_args(["in.png", "-o", "out.png", *words])
-    except SystemExit:
-        text = err.getvalue().strip().splitlines()
-        raise NormalkitError(text[-1].split("error: ", 1)[-1] if text else "invalid options") from None
-
-
-def command_line(entry: Entry, query: dict[str, str], fmt: str = "png") -> str:
+# ---------------------------------------------------------------- maps, as the command makes them
+def command_line(entry: Entry, options: GenerateOptions, fmt: str = "png") -> str:
     """The command that writes what the download holds."""
     import shlex
 
     out = f"{Path(entry.name).stem}_normal{FORMATS.get(fmt, '.png')}"
-    return shlex.join(["normalkit", "generate", entry.name, "-o", out, *command_words(query)])
+    return shlex.join(["normalkit", "generate", entry.name, "-o", out, *options.command_words()])
 
 
-def normals(entry: Entry, query: dict[str, str], *, max_size: int | None = None, bits: int | None = 8,
-            rgba: bool = False):
-    """The map of an image for the query's options, as the command computes it. ``max_size`` gives a reduced
+def normals(entry: Entry, options: GenerateOptions = DEFAULTS, *, max_size: int | None = None,
+            bits: int | None = 8, rgba: bool = False) -> np.ndarray:
+    """The map of an image for these options, as the command computes it. ``max_size`` gives a reduced
     preview (every k-th texel, slopes and blur scaled so it looks like the full map); None is full size.
     ``rgba`` gives (H, W, 4) with alpha 255, written by the kernel itself (what the page draws)."""
-    from ..cli.maps import height_for, normals_for
+    from ..ops.maps import height_for, normals_for
 
-    args = parse(query)
     pixels = entry.pixels
     step = 1
     if max_size and max(pixels.shape[:2]) > max_size:
         step = int(np.ceil(max(pixels.shape[:2]) / max_size))
-        args.strength, args.blur = args.strength / step, args.blur / step
-    key = (entry.id, step, args.source, args.invert, args.blur, args.dequantize, args.edges)
+        options = options.replace(strength=options.strength / step, blur=options.blur / step)
+    o = options
+    key = (entry.id, step, o.source, o.invert, o.blur, o.dequantize, o.edges)
     height = entry.heights.get(key)
     if height is None:  # a slider that moves strength or the kernel reuses the height
         if step > 1:
             pixels = np.ascontiguousarray(pixels[::step, ::step])
-        height = height_for(pixels, args)
+        height = height_for(pixels, o)
         with _height_lock:
             entry.heights.clear()  # one height per image is kept: the one the sliders are working on
             entry.heights[key] = height
@@ -169,23 +132,21 @@ def normals(entry: Entry, query: dict[str, str], *, max_size: int | None = None,
     if rgba:
         out = np.empty(np.shape(height)[:2] + (4,), np.uint8 if bits == 8 else np.uint16)
         out[..., 3] = 255 if bits == 8 else 65535
-    return normals_for(height, args, bits=bits, out=out), args
+    return normals_for(height, o, bits=bits, out=out)
 
 
-def download(entry: Entry, query: dict[str, str], fmt: str) -> tuple[bytes, str]:
+def download(entry: Entry, options: GenerateOptions, fmt: str) -> tuple[bytes, str]:
     """(file bytes, file name): what ``normalkit generate`` writes for this image and these options, made by
-    the command itself on the image's own file."""
-    from ..cli import main
+    the same operation on the image's own file."""
+    from ..ops import generate
 
     if fmt not in FORMATS:
-        raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt[:20]!r}")
-    parse(query)  # a bad option is a 400, not a failed command
+        raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt[:20]!r}", option="format")
     name = f"{Path(entry.name).stem}_normal{FORMATS[fmt]}"
     with tempfile.TemporaryDirectory(prefix="normalkit-dl-") as tmp:
         out = Path(tmp) / name
-        err = io.StringIO()
-        code = main(["generate", str(entry.path), "-o", str(out), *command_words(query)], stdout=io.StringIO(),
-                    stderr=err)
-        if code != 0:
-            raise NormalkitError(err.getvalue().strip().split("error: ", 1)[-1].replace(str(entry.path), entry.name))
+        try:
+            generate(entry.path, out, options)
+        except NormalkitError as exc:
+            raise NormalkitError(str(exc).replace(str(entry.path), entry.name), option=exc.option) from None
         return out.read_bytes(), name

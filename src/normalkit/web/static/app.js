@@ -1,14 +1,13 @@
-// normalkit studio: the page. Options are those of `normalkit generate` (names, defaults and choices come from
-// the command's own parser through /api/state); every change asks the server for the map at full resolution,
-// dropping the request before it (AbortController here, a sequence number there), and the views draw it.
+// normalkit studio: the page. Its option controls are built from the schema that /api/state serves, which is
+// made from the options' one declaration (normalkit/generate/options.py): names, kinds, defaults, ranges, choices,
+// help and the control each one gets. No option is listed here. Every change asks the server for the map at full
+// resolution, dropping the request before it (AbortController here, a sequence number there), and the views draw it.
 import { Viewer } from "./gl.js";
 
 const $ = (id) => document.getElementById(id);
 const TOKEN = document.querySelector('meta[name="normalkit-token"]').content;
-const OPTIONS = ["strength", "blur", "min_z", "kernel", "source", "detail", "scales", "edges", "y", "invert",
-                 "dequantize", "dither"];
-const SLIDERS = ["strength", "blur", "min_z"];
-const SWITCHES = ["invert", "dequantize", "dither"];
+let OPTIONS = [];       // the schema's entries that have a control in the Generate panel (built in setUp)
+const isSlider = (o) => o.control && o.control.widget === "slider";
 let state = null;       // /api/state
 let seq = 0;
 const CLIENT = Math.random().toString(36).slice(2, 12);  // this page's own sequence of map requests
@@ -39,14 +38,19 @@ async function api(path, init = {}) {
   return r;
 }
 
+function option(name) { return state.options.find((o) => o.name === name); }
+
 function options() {
   const q = new URLSearchParams();
-  for (const k of OPTIONS) {
-    const el = $(k);
-    if (SWITCHES.includes(k)) { if (el.checked) q.set(k, "1"); continue; }
-    if (el.value !== "" && el.value !== String(state.options[k].default ?? "")) q.set(k, el.value);
+  const groups = new Set();  // options that exclude each other: the first one set wins
+  for (const o of OPTIONS) {
+    const el = $(o.name);
+    if (o.kind === "switch") { if (el.checked) q.set(o.name, "1"); continue; }
+    if (el.value === "" || el.value === String(o.default ?? "")) continue;
+    if (o.exclusive && groups.has(o.exclusive)) continue;
+    if (o.exclusive) groups.add(o.exclusive);
+    q.set(o.name, el.value);
   }
-  if ($("detail").value && $("scales").value) q.delete("scales");
   return q;
 }
 
@@ -54,7 +58,7 @@ function query(extra = {}) {
   const q = options();
   q.set("image", $("image").value);
   for (const [k, v] of Object.entries(extra)) q.set(k, v);
-  if (q.get("bits") === String(state.options.bits.default)) q.delete("bits");  // the command's default
+  if (q.get("bits") === String(option("bits").default)) q.delete("bits");  // the command's default
   return q;
 }
 
@@ -86,25 +90,66 @@ function fillSelect(id, values, value) {
 }
 
 function resetOptions() {
-  for (const k of OPTIONS) {
-    const o = state.options[k];
-    const el = $(k);
-    if (SWITCHES.includes(k)) el.checked = false;
+  for (const o of OPTIONS) {
+    const el = $(o.name);
+    if (o.kind === "switch") el.checked = !!o.default;
     else el.value = o.default ?? "";
-    if (SLIDERS.includes(k)) $(k + "_n").value = el.value;
+    if (isSlider(o)) $(o.name + "_n").value = el.value;
   }
 }
 
+function make(tag, props = {}) { return Object.assign(document.createElement(tag), props); }
+
+function describe(o) {  // the help, with the unit and the range, as --help shows them
+  const range = o.min !== null || o.max !== null
+    ? ` (${o.min === null ? "(-inf" : (o.min_open ? "(" : "[") + o.min}, ${o.max === null ? "inf)" : o.max + (o.max_open ? ")" : "]")})` : "";
+  return `${o.help}${o.unit ? ` [${o.unit}]` : ""}${range}`;
+}
+
+function control(o) {  // one option's control, from its schema entry
+  const c = o.control, label = make("label", { htmlFor: o.name, textContent: (c.label || o.name) + (o.unit ? ` (${o.unit})` : "") });
+  label.title = describe(o);
+  if (isSlider(o)) {
+    const box = make("div", { className: "slider" });
+    const lo = c.min ?? o.min ?? 0, hi = c.max ?? o.max, step = c.step ?? "any";
+    const range = make("input", { id: o.name, type: "range", min: lo, max: hi, step, title: describe(o) });
+    const num = make("input", { id: o.name + "_n", type: "number", min: lo, step, title: describe(o) });
+    if (o.max !== null) num.max = o.max_open ? hi : o.max;
+    num.setAttribute("aria-label", `${label.textContent} value`);
+    box.append(label, range, num);
+    return [box];
+  }
+  if (o.kind === "switch") {
+    const box = make("div", { className: "checks" });
+    box.append(make("input", { id: o.name, type: "checkbox", title: describe(o) }), label);
+    return [box];
+  }
+  if (o.kind === "choice") {
+    const sel = make("select", { id: o.name, title: describe(o) });
+    if (o.optional) sel.append(make("option", { value: "", textContent: "(off)" }));
+    for (const v of o.choices) sel.append(make("option", { value: String(v), textContent: String(v) }));
+    return [label, sel];
+  }
+  return [label, make("input", { id: o.name, type: "text", placeholder: c.placeholder || "", title: describe(o) })];
+}
+
 function setUp() {
-  for (const k of ["kernel", "source", "edges", "y"]) fillSelect(k, state.options[k].choices, state.options[k].default);
-  fillSelect("detail", state.options.detail.choices.filter((c) => c !== "none"));
-  fillSelect("bits", state.options.bits.choices, state.options.bits.default);
+  const box = $("generate_controls");
+  box.replaceChildren();
+  OPTIONS = state.options.filter((o) => o.control && !o.control.panel);
+  for (const o of OPTIONS) box.append(...control(o));
+  for (const o of state.options.filter((x) => x.control && x.control.panel === "download")) {
+    fillSelect(o.name, o.choices, o.default);  // the Export panel's own (bits)
+    $(o.name).title = describe(o);
+  }
+  const conv = Object.fromEntries(state.convert.map((o) => [o.name, o]));  // convert's options, from its schema
+  fillSelect("conv_to", conv.to.choices, conv.to.default);
+  fillSelect("conv_from", conv.source_y.choices);
+  fillSelect("conv_bits", conv.bits.choices, conv.bits.default);
+  for (const [id, name] of [["conv_to", "to"], ["conv_from", "source_y"], ["conv_bits", "bits"], ["conv_renorm", "renormalize"]])
+    $(id).title = describe(conv[name]);
   fillSelect("format", state.formats, "png");
   fillSelect("mesh", state.meshes, "sphere");
-  for (const k of OPTIONS) {
-    const title = state.options[k] && state.options[k].help;
-    if (title) $(k).title = title;
-  }
   resetOptions();
 }
 
@@ -274,7 +319,8 @@ let checked = null;  // the last map given to "Check a map", for "Convert"
 async function convert() {
   if (!checked) return;
   const q = new URLSearchParams({ name: checked.name, to: $("conv_to").value, bits: $("conv_bits").value,
-                                  renormalize: $("conv_renorm").checked ? "1" : "0", source: $("conv_from").value });
+                                  renormalize: $("conv_renorm").checked ? "1" : "0" });
+  if ($("conv_from").value) q.set("source_y", $("conv_from").value);
   try {
     const r = await api("/api/convert?" + q, { method: "POST", body: checked, headers: { "X-Normalkit-Token": TOKEN } });
     const name = (r.headers.get("content-disposition") || "").match(/filename="([^"]+)"/)?.[1] || "converted.png";
@@ -299,14 +345,14 @@ async function check(file) {
 
 // ------------------------------------------------------------------ events
 function wire() {
-  for (const k of OPTIONS) {
-    $(k).addEventListener("input", () => {
-      if (SLIDERS.includes(k)) $(k + "_n").value = $(k).value;
-      if (k === "y") draw();
+  for (const o of OPTIONS) {
+    $(o.name).addEventListener("input", () => {
+      if (isSlider(o)) $(o.name + "_n").value = $(o.name).value;
+      if (o.name === "y") draw();  // the 3D view reads the map in its convention
       refresh();
     });
+    if (isSlider(o)) $(o.name + "_n").addEventListener("input", () => { $(o.name).value = $(o.name + "_n").value; refresh(); });
   }
-  for (const k of SLIDERS) $(k + "_n").addEventListener("input", () => { $(k).value = $(k + "_n").value; refresh(); });
   $("reset").addEventListener("click", () => { resetOptions(); refresh(); });
   $("image").addEventListener("change", () => { heightImage = null; refresh(); });
   $("file").addEventListener("change", () => $("file").files[0] && upload($("file").files[0]));
@@ -339,7 +385,7 @@ function wire() {
   $("download").addEventListener("click", download);
   $("convert").addEventListener("click", convert);
   $("save_preset").addEventListener("click", () => {
-    const o = Object.fromEntries(OPTIONS.map((k) => [k, SWITCHES.includes(k) ? $(k).checked : $(k).value]));
+    const o = Object.fromEntries(OPTIONS.map((x) => [x.name, x.kind === "switch" ? $(x.name).checked : $(x.name).value]));
     const a = document.createElement("a");
     a.href = URL.createObjectURL(new Blob([JSON.stringify(o, null, 1)], { type: "application/json" }));
     a.download = "normalkit-preset.json";
@@ -348,8 +394,11 @@ function wire() {
   $("load_preset").addEventListener("change", async () => {
     try {
       const o = JSON.parse(await $("load_preset").files[0].text());
-      for (const k of OPTIONS) if (k in o) { if (SWITCHES.includes(k)) $(k).checked = !!o[k]; else $(k).value = o[k]; }
-      for (const k of SLIDERS) $(k + "_n").value = $(k).value;
+      for (const x of OPTIONS) {
+        if (!(x.name in o)) continue;
+        if (x.kind === "switch") $(x.name).checked = !!o[x.name]; else $(x.name).value = o[x.name];
+        if (isSlider(x)) $(x.name + "_n").value = $(x.name).value;
+      }
       refresh();
     } catch (e) { say(`preset: ${e.message}`, true); }
   });

@@ -1,0 +1,377 @@
+"""Operations on images and normal maps: generate, convert, check, blend, height, mips, encode.
+
+Each takes its inputs, an output path and one frozen options dataclass, writes atomically, and returns a
+:class:`~normalkit.ops.Result`; bad input raises :class:`~normalkit.errors.NormalkitError` naming the file or
+option. Heavy modules are imported inside the functions, so declaring the options (the CLI's parsers, the studio's
+schema) stays cheap.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import NormalkitError
+from ..generate.options import DEFAULTS, GREEN, GenerateOptions
+from ..options import Options, option
+from ._files import check_output, naming
+from ._result import Result
+
+PathLike = str | os.PathLike
+BLEND_METHODS = ("rnm", "udn", "whiteout", "linear")
+FORMATS = ("bc5", "bc7", "bc1", "rgba8", "rg8")
+QUALITIES = ("fast", "normal", "best")
+_FROM = "--from"
+
+
+def _from(help_: str = "convention of the input (default: the file's tag, else opengl)") -> Any:
+    return option(None, help_, choices=GREEN, flag=_FROM)
+
+
+def _bits() -> Any:
+    return option(8, "integer output depth", choices=(8, 16))
+
+
+def _compression() -> Any:
+    return option(1, "PNG deflate level (0 stores, 1 fast, 9 small)", lo=0, hi=9, metavar="LEVEL")
+
+
+# ---------------------------------------------------------------- options
+@dataclass(frozen=True)
+class ConvertOptions(Options):
+    """How ``convert`` rewrites a normal map."""
+
+    operation = "convert"
+    to: str = option("opengl", "convention written", choices=GREEN)
+    source_y: str | None = _from()
+    renormalize: bool = option(False, "scale every texel to unit length")
+    bits: int = _bits()
+    compression: int = _compression()
+
+
+@dataclass(frozen=True)
+class CheckOptions(Options):
+    """What ``check`` does with a map that is not valid."""
+
+    operation = "check"
+    strict: bool = option(False, "exit status 1 when a map is not valid (for scripts; a batch counts it failed)")
+
+
+@dataclass(frozen=True)
+class BlendOptions(Options):
+    operation = "blend"
+    method: str = option("rnm", "rnm: reoriented normal mapping; udn/whiteout: cheaper; linear: the naive average",
+                         choices=BLEND_METHODS)
+    y: str = option("opengl", "green convention written", choices=GREEN)
+    bits: int = _bits()
+    compression: int = _compression()
+
+
+@dataclass(frozen=True)
+class HeightOptions(Options):
+    operation = "height"
+    edges: str = option("wrap", "boundary of the integration", choices=("wrap", "mirror"))
+    source_y: str | None = _from("convention of the input (default: its tag)")
+
+
+@dataclass(frozen=True)
+class MipsOptions(Options):
+    operation = "mips"
+    toksvig: bool = option(False, "also write Toksvig variance maps (16-bit)")
+    source_y: str | None = _from("convention of the input (default: its tag)")
+    bits: int = _bits()
+
+
+@dataclass(frozen=True)
+class EncodeOptions(Options):
+    operation = "encode"
+    format: str = option("bc5", "bc5: X and Y, Z rebuilt by the shader (desktop and consoles); bc7/bc1: RGB",
+                         choices=FORMATS)
+    mips: bool = option(False, "the renormalised mip chain too")
+    toksvig: bool = option(False, "each level's Toksvig variance in alpha (rgba8, bc7)")
+    quality: str = option("normal", "encoder effort", choices=QUALITIES)
+    y: str = option("opengl", "green convention stored (KTX2 records it, DDS cannot)", choices=GREEN)
+    source_y: str | None = _from("convention of the input (default: its tag)")
+
+
+# ---------------------------------------------------------------- generate
+def height_for(pixels: Any, options: GenerateOptions = DEFAULTS) -> Any:
+    """The height field ``generate`` makes of ``pixels`` (grey is used as it is, without a float copy)."""
+    from ..generate import height_from_image
+
+    o = options
+    grey = pixels.ndim == 2
+    if grey and o.source == "alpha":
+        raise NormalkitError("source alpha: this image has no alpha channel (it is grey)", option="source")
+    if grey and not (o.invert or o.blur or o.dequantize):
+        return pixels  # grey: the kernel reads uint8/uint16 directly, no float copy
+    return height_from_image(pixels, source=o.source, invert=o.invert, blur=o.blur, dequantize=o.dequantize,
+                             edges=o.edges)
+
+
+def normals_for(height: Any, options: GenerateOptions = DEFAULTS, *, bits: int | None, y: str | None = None,
+                out: Any = None) -> Any:
+    """The normal map of ``height``: uint8/uint16 texels for ``bits`` 8/16, float32 vectors for None (into
+    ``out`` when given). ``y`` overrides the convention (a writer that flips at the edge asks for opengl)."""
+    from ..generate import normals_from_height
+
+    o = options
+    return normals_from_height(height, strength=o.strength, kernel=o.kernel, edges=o.edges, scales=o.weights,
+                               min_z=o.min_z, y=y or o.y, bits=bits, dither=o.dither, out=out)
+
+
+def _preload(bits: int | None) -> None:
+    from ..generate import preload
+
+    preload(bits=bits)
+
+
+def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAULTS, *,  # noqa: A002
+             overwrite: bool = False) -> Result:
+    """Make a tangent-space normal map of an image used as height and write it to ``output``.
+
+    Examples
+    --------
+    >>> from normalkit.ops import generate, GenerateOptions
+    >>> generate("rocks.png", "rocks_n.png", GenerateOptions(strength=12))  # doctest: +SKIP
+    """
+    import threading
+
+    from ..io import COMPRESSED_SUFFIXES, FLOAT_SUFFIXES, WRITE_SUFFIXES, convention_meta, read_image, write_image
+
+    dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
+    suffix = dst.suffix.lower()
+    compressed = suffix in COMPRESSED_SUFFIXES  # encoded from the float vectors
+    integer = suffix not in FLOAT_SUFFIXES and not compressed  # quantised in the same pass
+    bits = options.bits if integer else None
+    # load numba and the kernel while the image decodes (see generate.preload)
+    loader = threading.Thread(target=_preload, args=(bits,), daemon=True)
+    loader.start()
+    image = read_image(input)
+    loader.join()
+    with naming(str(input)):
+        height = height_for(image.pixels, options)
+        del image  # a 16384² RGB image is 0.8 GB: free it before the normals are made
+        normals = normals_for(height, options, bits=bits, y="opengl" if compressed else None)
+        del height
+    if compressed:  # the writer stores the convention (one flip, at the edge)
+        from ..io import write_normal_map
+
+        path = write_normal_map(dst, normals, y=options.y, overwrite=overwrite)
+    else:
+        path = write_image(dst, normals, compression=options.compression, meta=convention_meta(options.y),
+                           overwrite=overwrite)
+    return Result(outputs=[Path(path)], summary=f"wrote {path}")
+
+
+# ---------------------------------------------------------------- convert, check, blend
+def convert(input: PathLike, output: PathLike, options: ConvertOptions = ConvertOptions(), *,  # noqa: A002, B008
+            overwrite: bool = False) -> Result:
+    """Rewrite a normal map in another convention, depth or format. An untagged map whose data look DirectX
+    while it is read as OpenGL gets a warning (``source_y`` says what it is)."""
+    from ..io import WRITE_SUFFIXES, read_normal_map, write_normal_map
+
+    dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
+    normals, declared = read_normal_map(input, y=options.source_y, normalize=options.renormalize)
+    warnings = convention_warnings(normals, input, declared, options.source_y)
+    path = write_normal_map(dst, normals, bits=options.bits, y=options.to, compression=options.compression,
+                            overwrite=overwrite)
+    return Result(outputs=[Path(path)], warnings=warnings, summary=f"wrote {path} ({options.to})")
+
+
+def convention_warnings(normals: Any, path: PathLike, declared: Any, given: str | None) -> list[str]:
+    """The warning every reader of an untagged map gives when its data look DirectX but it is read as OpenGL."""
+    if given is not None or declared is not None:
+        return []
+    from ..maps import detect_convention
+
+    guess, confidence = detect_convention(normals)
+    if guess == "directx" and confidence >= 0.8:
+        return [f"{path} has no convention tag and is read as OpenGL, but its data look DirectX "
+                f"(confidence {confidence:.2f}); pass --from directx if it is"]
+    return []
+
+
+def check(input: PathLike, output: PathLike | None = None,  # noqa: A002
+          options: CheckOptions = CheckOptions(), *, overwrite: bool = False) -> Result:  # noqa: B008
+    """Measure a normal map as stored (no flip) and detect its convention; ``report`` is the JSON report, and
+    ``output`` (a .json file) receives it. ``data`` is the :class:`~normalkit.maps.MapReport`."""
+    import json
+
+    from ..io import read_normal_map
+    from ..maps import check_map
+
+    dst = check_output(output, suffixes=(".json",), overwrite=overwrite) if output is not None else None
+    raw, declared = read_normal_map(input, y="opengl", normalize=False)  # as stored: no flip
+    with naming(str(input)):
+        found = check_map(raw)
+    report = found.to_dict()
+    report["declared"] = declared.value if declared else None
+    report["file"] = str(input)
+    outputs = []
+    if dst is not None:
+        from ..io._atomic import atomic_path
+
+        with atomic_path(dst, overwrite=overwrite) as tmp:
+            tmp.write_text(json.dumps(_finite(report)) + "\n")
+        outputs.append(dst)
+    result = Result(outputs=outputs, report=report, data=found,
+                    summary=f"{input}: " + ("valid" if report.get("valid") else "not valid"))
+    if options.strict and not report.get("valid"):
+        result.failed = _invalid(report)
+    return result
+
+
+def _invalid(report: dict) -> str:
+    why = []
+    if report.get("z_nonpositive_fraction"):
+        why.append(f"{report['z_nonpositive_fraction']:.2%} of texels have z <= 0")
+    unit = report.get("unit_length") or {}
+    if unit and (unit.get("min", 1) < 0.97 or unit.get("max", 1) > 1.03):
+        why.append(f"lengths {unit.get('min', 0):.3f}..{unit.get('max', 0):.3f} (not unit within 3 %)")
+    return f"{report['file']}: not a valid normal map" + (f" ({'; '.join(why)})" if why else "")
+
+
+def _finite(obj: Any) -> Any:
+    """NaN and infinities (not JSON) as null."""
+    import math
+
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def blend(base: PathLike, detail: PathLike, output: PathLike, options: BlendOptions = BlendOptions(), *,  # noqa: B008
+          overwrite: bool = False) -> Result:
+    """Blend a detail normal map onto a base one."""
+    from ..io import WRITE_SUFFIXES, read_normal_map, write_normal_map
+    from ..maps import blend as blend_maps
+    from ..maps import check_map
+
+    dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
+    a, _ = read_normal_map(base)
+    b, _ = read_normal_map(detail)
+    with naming(str(detail)):
+        both = blend_maps(a, b, method=options.method)
+    notes = []
+    report = check_map(both)
+    if report.z_nonpositive_fraction > 0:
+        notes.append(f"{report.z_nonpositive_fraction:.2%} of the blended texels point into the surface (z <= 0): "
+                     f"the detail is too strong for the base there; `normalkit check` will call the map invalid")
+    path = write_normal_map(dst, both, bits=options.bits, y=options.y, compression=options.compression,
+                            overwrite=overwrite)
+    return Result(outputs=[Path(path)], notes=notes, summary=f"wrote {path} ({options.method})")
+
+
+# ---------------------------------------------------------------- height, mips, encode
+HEIGHT_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".npy")
+
+
+def height(input: PathLike, output: PathLike, options: HeightOptions = HeightOptions(), *,  # noqa: A002, B008
+           overwrite: bool = False) -> Result:
+    """Integrate a normal map into a height map: 16-bit [0, 1] (.png/.tif) or texel units (.exr/.npy)."""
+    import numpy as np
+
+    from ..io import read_normal_map, write_image
+    from ..maps import height_from_normals, normalize_height
+
+    dst = check_output(output, suffixes=HEIGHT_SUFFIXES, overwrite=overwrite)
+    normals, _ = read_normal_map(input, y=options.source_y)
+    with naming(str(input)):
+        result = height_from_normals(normals, edges=options.edges)
+    unit, span = normalize_height(result.height)
+    if dst.suffix.lower() in (".exr", ".npy"):
+        path = write_image(dst, result.height, overwrite=overwrite)
+    else:
+        path = write_image(dst, np.round(unit * 65535).astype(np.uint16), overwrite=overwrite)
+    return Result(outputs=[Path(path)], report={"span": span, "error_deg": result.error_deg},
+                  summary=f"wrote {path}: height range {span:.4g} texel units (use --strength {span:.4g} on the "
+                          f"[0, 1] image); round-trip error {result.error_deg:.3f} deg mean")
+
+
+def mips(input: PathLike, output: PathLike, options: MipsOptions = MipsOptions(), *,  # noqa: A002, B008
+         overwrite: bool = False) -> Result:
+    """Write the renormalised mip chain of a normal map into the folder ``output`` (all levels or none)."""
+    import numpy as np
+
+    from ..io import read_normal_map, write_image, write_normal_map
+    from ..io._atomic import check_writable
+    from ..maps import mip_chain
+
+    folder = Path(output)
+    if folder.exists() and not folder.is_dir():
+        raise NormalkitError(f"output {folder}: exists and is not a folder", option="output", file=str(folder))
+    normals, declared = read_normal_map(input, y=options.source_y)
+    y = options.source_y or (declared.value if declared else "opengl")
+    levels = mip_chain(normals, toksvig=options.toksvig)
+    files: list[tuple[Path, Any, Any]] = []  # every file name first: nothing is written if one exists
+    for i, level in enumerate(levels):
+        h, w = level.normals.shape[:2]
+        files.append((folder / f"mip{i:02d}_{w}x{h}.png", level.normals, None))
+        if level.variance is not None:  # docs/conventions.md: sigma^2 clipped to [0, 1], 16 bits
+            v16 = np.round(np.clip(level.variance, 0, 1) * 65535).astype(np.uint16)
+            files.append((folder / f"toksvig{i:02d}_{w}x{h}.png", None, v16))
+    if folder.is_dir():
+        for path, _, _ in files:
+            check_writable(path, overwrite=overwrite)
+    folder.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    try:
+        for path, n, v in files:
+            if n is not None:
+                written.append(Path(write_normal_map(path, n, bits=options.bits, y=y, overwrite=overwrite)))
+            else:
+                written.append(Path(write_image(path, v, overwrite=overwrite)))
+    except BaseException:  # all levels or none
+        for p in written:
+            p.unlink(missing_ok=True)
+        raise
+    return Result(outputs=written, summary=f"wrote {len(levels)} levels to {folder}")
+
+
+def encode(input: PathLike, output: PathLike, options: EncodeOptions = EncodeOptions(), *,  # noqa: A002, B008
+           report: PathLike | None = None, measure: bool = False, overwrite: bool = False) -> Result:
+    """Block-compress a normal map into DDS or KTX2, with the angular error each level costs (every level's
+    when ``report`` (a .json file) is given or ``measure``)."""
+    import json
+    import time
+
+    from ..io import COMPRESSED_SUFFIXES, read_normal_map
+    from ..io.images import write_compressed
+    from ..maps.compress import report_dict
+
+    dst = check_output(output, suffixes=COMPRESSED_SUFFIXES, overwrite=overwrite)
+    if report is not None:
+        check_output(report, suffixes=(".json",), overwrite=overwrite, option="report")
+    o = options
+    normals, _ = read_normal_map(input, y=o.source_y)  # Y+; the writer stores o.y (KTX2 records it, DDS cannot)
+    t = time.perf_counter()
+    with naming(str(input)):
+        _, levels = write_compressed(dst, normals, o.format, mips=o.mips, quality=o.quality, convention=o.y,
+                                     measure="all" if (report is not None or measure) else "first",
+                                     toksvig=o.toksvig, overwrite=overwrite)
+    summary = {"file": str(dst), "source": str(input), "format": o.format, "quality": o.quality,
+               "convention": o.y, "levels": report_dict(levels), "bytes": dst.stat().st_size,
+               "seconds": round(time.perf_counter() - t, 3)}
+    outputs = [dst]
+    if report is not None:
+        from ..io._atomic import atomic_path
+
+        try:
+            with atomic_path(report, overwrite=overwrite) as tmp:
+                tmp.write_text(json.dumps(summary, indent=1))
+        except BaseException:  # the file and its report, or neither
+            dst.unlink(missing_ok=True)
+            raise
+        outputs.append(Path(report))
+    top = levels[0]
+    line = (f"wrote {dst}: {o.format}, {len(levels)} level(s), {summary['bytes']} bytes, green {o.y}; level 0 "
+            f"{top.width}x{top.height}: mean {top.mean_deg:.3f} deg, p99 {top.p99_deg:.3f}, max {top.max_deg:.2f} "
+            f"({top.bits_per_texel} bits/texel, {top.encode_seconds:.2f} s)")
+    return Result(outputs=outputs, report=summary, summary=line)
