@@ -1,6 +1,7 @@
 """Compiled quantisation kernels (numba): loaded only when something is encoded.
 
-The rule is that of :mod:`normalkit.codec` (docs/conventions.md): ``c = floor((n / 2 + 1/2) * (2^bits - 1) + 1/2)``.
+The rule is that of :mod:`normalkit.codec` (docs/conventions.md): ``c = floor((n / 2 + 1/2) * (2^bits - 1) + 1/2)``,
+and DirectX's green is the OpenGL texel flipped in the integer domain, ``(2^bits - 1) - c`` (exactly invertible).
 """
 
 from __future__ import annotations
@@ -26,15 +27,19 @@ def tpdf_noise(seed, y, x, c):  # pragma: no cover - compiled
 
 
 @numba.njit(inline="always", cache=True)
-def store_row(vals, y, maxv, seed, out):  # pragma: no cover - compiled
+def store_row(vals, y, maxv, seed, flip, out):  # pragma: no cover - compiled
     """Write one row of vectors (W, C) float32 into ``out[y]``: as is when maxv == 0, else quantised
     with round-half-up, ``c = floor((v / 2 + 1/2) * maxv + 1/2 [+ noise])``, clipped to [0, maxv].
-    ``seed < 0`` means no dither."""
+    ``seed < 0`` means no dither. ``flip >= 0`` is a channel stored flipped (DirectX's green): ``maxv - c``
+    for integers, ``-v`` for floats."""
     w, c = vals.shape
     if maxv == 0:
         for x in range(w):
             for k in range(c):
                 out[y, x, k] = vals[x, k]
+        if flip >= 0:
+            for x in range(w):
+                out[y, x, flip] = -vals[x, flip]
         return
     half = np.float32(0.5)
     m = np.float32(maxv)
@@ -48,9 +53,12 @@ def store_row(vals, y, maxv, seed, out):  # pragma: no cover - compiled
             for k in range(c):
                 v = np.floor((vals[x, k] * half + half) * m + half + tpdf_noise(seed, y, x, k))
                 out[y, x, k] = min(max(v, zero), m)
+    if flip >= 0:  # in the integer domain: exactly invertible, so a convert there and back is the same bytes
+        for x in range(w):
+            out[y, x, flip] = m - np.float32(out[y, x, flip])
 
 
 @numba.njit(parallel=True, cache=True)
-def encode_kernel(n, maxv, seed, out):  # pragma: no cover - compiled
+def encode_kernel(n, maxv, seed, flip, out):  # pragma: no cover - compiled
     for y in numba.prange(n.shape[0]):
-        store_row(n[y], y, maxv, seed, out)
+        store_row(n[y], y, maxv, seed, flip, out)

@@ -1,7 +1,8 @@
 """Encoding and decoding of unit vectors as integer texels (docs/conventions.md).
 
 ``c = round((n * 0.5 + 0.5) * (2**bits - 1))`` with round-half-up, so a flat normal (0, 0, 1) is
-(128, 128, 255) in 8 bits; decoding is ``n = normalize(c / (2**bits - 1) * 2 - 1)``.
+(128, 128, 255) in 8 bits; decoding is ``n = normalize(c / (2**bits - 1) * 2 - 1)``. DirectX stores the green
+texel as ``2**bits - 1 - c`` (flat: 127), an exact flip in the integer domain.
 Normal maps are linear data: nothing here (or anywhere in normalkit) applies an sRGB curve to them.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .conventions import GreenChannel, parse_green
 from .errors import NormalkitError
 
 
@@ -19,7 +21,8 @@ def _check_vectors(n: NDArray, name: str = "normals", channels: tuple[int, ...] 
         raise NormalkitError(f"{name}: expected shape {want}, got {n.shape}")
 
 
-def encode(normals: NDArray, *, bits: int = 8, dither: bool = False, seed: int = 0) -> NDArray:
+def encode(normals: NDArray, *, bits: int = 8, dither: bool = False, seed: int = 0,
+           y: str = "opengl") -> NDArray:
     """Quantise unit vectors in [-1, 1] to unsigned integers.
 
     Parameters
@@ -32,6 +35,9 @@ def encode(normals: NDArray, *, bits: int = 8, dither: bool = False, seed: int =
         Add triangular (TPDF) noise of one step before rounding, which trades banding for grain.
     seed : int
         Seed of the dither noise (a hash of seed and texel position: reproducible, any size).
+    y : {'opengl', 'directx'}
+        The convention stored. ``normals`` are Y+ (normalkit's own); DirectX's green is the OpenGL texel
+        flipped in the integer domain, ``2^bits - 1 - c`` (docs/conventions.md), so the flip is exact both ways.
 
     Returns
     -------
@@ -45,8 +51,20 @@ def encode(normals: NDArray, *, bits: int = 8, dither: bool = False, seed: int =
     from ._quantize import encode_kernel
 
     out = np.empty(normals.shape, dtype=np.uint8 if bits == 8 else np.uint16)
-    encode_kernel(normals, float(2**bits - 1), _dither_seed(dither, seed), out)
+    flip = 1 if parse_green(y) is GreenChannel.DIRECTX and normals.shape[2] > 1 else -1
+    encode_kernel(normals, float(2**bits - 1), _dither_seed(dither, seed), flip, out)
     return out
+
+
+def flip_stored_green(texels: NDArray) -> NDArray:
+    """Texels of one convention as the other stores them: ``max - g`` for integers (exact), ``-g`` for floats;
+    a new array. Readers and writers apply it at the edge: inside normalkit every map is Y+."""
+    t = np.array(texels, copy=True)
+    if t.dtype in (np.uint8, np.uint16):
+        t[..., 1] = np.iinfo(t.dtype).max - t[..., 1]
+    else:
+        t[..., 1] = -t[..., 1]
+    return t
 
 
 def _dither_seed(dither: bool, seed: int) -> int:

@@ -75,17 +75,18 @@ def _gradient_row(h, y, scale, wrap, d, s, rows, gx, gy):  # pragma: no cover - 
 
 
 @numba.njit(parallel=True, cache=True)
-def normals_kernel(h, scale, wrap, d, s, strength, ysign, min_z, maxv, seed, blocks, out):  # pragma: no cover
+def normals_kernel(h, scale, wrap, d, s, strength, flip, min_z, maxv, seed, blocks, out):  # pragma: no cover
     """Normals straight from a height array of any numeric dtype, into ``out`` (H, W, 3).
 
     ``out`` is float32 (maxv == 0) or uint8/uint16 (maxv = 255/65535: quantised in the same pass, see
-    :func:`normalkit.codec.store_row`), so an 8-bit map never needs a float copy of the whole image.
+    :func:`normalkit.codec.store_row`), so an 8-bit map never needs a float copy of the whole image. The vectors
+    are OpenGL's (Y+); ``flip`` 1 stores green as DirectX has it (see store_row), -1 as it is.
     """
     hh, w = h.shape
     r = d.shape[0] // 2
     blocks = min(hh, blocks)
     k = np.float32(strength)
-    ky = np.float32(ysign) * k  # float32 throughout: a float64 scalar here halves the speed
+    ky = k  # float32 throughout: a float64 scalar here halves the speed
     one = np.float32(1.0)
     clamp = min_z > 0
     lim = np.float32(1.0 / (min_z * min_z) - 1.0) if clamp else np.float32(0.0)
@@ -118,7 +119,7 @@ def normals_kernel(h, scale, wrap, d, s, strength, ysign, min_z, maxv, seed, blo
                     vals[x, 0] = nx * inv
                     vals[x, 1] = ny * inv
                     vals[x, 2] = inv
-            store_row(vals, y, maxv, seed, out)
+            store_row(vals, y, maxv, seed, flip, out)
 
 
 @numba.njit(parallel=True, cache=True)

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from ..codec import _dither_seed, encode
 from ..conventions import GreenChannel, parse_green
 from ..errors import NormalkitError
-from .options import DEFAULTS, MAX_BANDS
+from .options import DEFAULTS, DETAIL_PRESETS, EDGES, KERNEL_NAMES, MAX_BANDS
 
 # (derivative, smoothing) pairs; the derivative has sum(i * d[i]) = 1, the smoothing sums to 1.
 _D3 = np.array([-0.5, 0.0, 0.5], np.float32)
@@ -24,16 +24,7 @@ KERNELS: dict[str, tuple[NDArray, NDArray]] = {
     "prewitt": (_D3, np.array([1, 1, 1], np.float32) / 3),
     "sobel5": (np.array([-1, -2, 0, 2, 1], np.float32) / 8, np.array([1, 4, 6, 4, 1], np.float32) / 16),
 }
-EDGES = ("wrap", "clamp")
-
-#: Named weights for the detail bands; band i is the height blurred with sigma 0, 1, 2, 4, 8 ... texels.
-DETAIL_PRESETS: dict[str, tuple[float, ...]] = {
-    "none": (1.0,),
-    "fine": (0.7, 0.3),
-    "medium": (0.4, 0.3, 0.2, 0.1),
-    "coarse": (0.1, 0.2, 0.3, 0.4),
-    "all": (0.2, 0.2, 0.2, 0.2, 0.2),
-}
+assert set(KERNELS) == set(KERNEL_NAMES), "the kernels and their declared names differ"
 
 
 def band_sigma(i: int) -> float:
@@ -114,7 +105,7 @@ def normals_from_height(
     need = d.shape[0]
     if h.shape[0] < need or h.shape[1] < need:
         raise NormalkitError(f"height: kernel {kernel!r} needs at least {need}x{need} texels, got {h.shape}")
-    ysign = parse_green(y).y_sign
+    directx = parse_green(y) is GreenChannel.DIRECTX  # stored flipped by the kernel (integers: max - c)
     scale = {np.dtype(np.uint8): 1 / 255, np.dtype(np.uint16): 1 / 65535}.get(h.dtype, 1.0)
     wrap = edges == "wrap"
     if bits not in (None, 8, 16):
@@ -128,7 +119,7 @@ def normals_from_height(
     if len(weights) == 1:
         out = np.empty(h.shape + (3,), dtype) if out is None else out
         maxv = 0.0 if bits is None else float(2**bits - 1)
-        normals_kernel(h, np.float32(scale), wrap, d, s, float(strength), float(ysign), float(min_z), maxv,
+        normals_kernel(h, np.float32(scale), wrap, d, s, float(strength), 1 if directx else -1, float(min_z), maxv,
                        _dither_seed(dither and bits is not None, seed), _blocks(), out)
         return out
     from scipy.ndimage import gaussian_filter
@@ -145,8 +136,11 @@ def normals_from_height(
         band = gaussian_filter(hf, sigma, mode="wrap" if wrap else "reflect") if sigma else hf
         gradient_kernel(np.ascontiguousarray(band, np.float32), np.float32(1.0), wrap, d, s, np.float32(wgt),
                         _blocks(), acc)
-    normals = normals_from_gradient(acc, strength=strength, min_z=min_z, y=y)
-    result = normals if bits is None else encode(normals, bits=bits, dither=dither, seed=seed)
+    if bits is None:
+        result = normals_from_gradient(acc, strength=strength, min_z=min_z, y=y)
+    else:  # quantised as OpenGL, the green flipped in the integer domain (as the single-band kernel does)
+        normals = normals_from_gradient(acc, strength=strength, min_z=min_z, y="opengl")
+        result = encode(normals, bits=bits, dither=dither, seed=seed, y=y)
     if out is None:
         return result
     out[..., :3] = result

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..codec import decode, encode
+from ..codec import decode, encode, flip_stored_green
 from ..conventions import METADATA_KEY, GreenChannel, parse_green
 from ..errors import NormalkitError
 from ._atomic import atomic_path
@@ -347,15 +347,16 @@ def write_image(
 
 def write_compressed(path: str | os.PathLike, normals: NDArray, fmt: str, *, mips: bool, convention: str,
                      quality: str = "normal", measure: str = "none", toksvig: bool = False, overwrite: bool = False):
-    """Block-compress ``normals`` (already in the stored convention) into .dds or .ktx2 by the suffix; returns
-    (path, per-level report)."""
+    """Block-compress Y+ ``normals`` into .dds or .ktx2 by the suffix, stored in ``convention`` (DirectX's green
+    flipped as 8-bit texels, 255 - g, before the blocks are encoded); returns (path, per-level report)."""
     from ..maps.compress import compress
 
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix not in COMPRESSED_SUFFIXES:
         raise _fail(p, f"expected a {' or '.join(COMPRESSED_SUFFIXES)} file name")
-    levels, report = compress(normals, fmt, mips=mips, quality=quality, measure=measure, toksvig=toksvig)
+    levels, report = compress(normals, fmt, mips=mips, quality=quality, measure=measure, toksvig=toksvig,
+                              y=convention)
     if suffix == ".dds":
         from .dds import write_dds
 
@@ -382,19 +383,20 @@ def read_normal_map(
     a = img.pixels
     if a.ndim != 3 or a.shape[2] not in (2, 3, 4):
         raise _fail(img.path, f"a normal map needs 2-4 channels, got shape {a.shape}")
+    declared = img.convention
+    if y is None and img.tag_problem:
+        raise _fail(img.path, f"{img.tag_problem}; say which it is (y= in Python, --from on the command line)")
+    convention = parse_green(y) if y is not None else (declared or GreenChannel.OPENGL)
+    directx = convention is GreenChannel.DIRECTX
     if np.issubdtype(a.dtype, np.floating) and img.path.suffix.lower() in FLOAT_SUFFIXES:
         from ..codec import reconstruct_z, renormalize
 
         v = a[..., :3].astype(np.float32)
         n = reconstruct_z(v) if a.shape[2] == 2 else (renormalize(v) if normalize else v)
-    else:
-        n = decode(a, normalize=normalize)
-    declared = img.convention
-    if y is None and img.tag_problem:
-        raise _fail(img.path, f"{img.tag_problem}; say which it is (y= in Python, --from on the command line)")
-    convention = parse_green(y) if y is not None else (declared or GreenChannel.OPENGL)
-    if convention is GreenChannel.DIRECTX:
-        n[..., 1] *= -1.0
+        if directx:
+            n[..., 1] *= -1.0
+    else:  # integer texels: flipped where they are integers (max - g), the exact inverse of the writer
+        n = decode(flip_stored_green(a) if directx else a, normalize=normalize)
     return n, declared
 
 
@@ -418,16 +420,16 @@ def write_normal_map(
     if n.ndim != 3 or n.shape[2] != 3:
         raise NormalkitError(f"normals: expected shape (H, W, 3), got {n.shape}")
     convention = parse_green(y)
-    if convention is GreenChannel.DIRECTX:
-        n = n.copy()
-        n[..., 1] *= -1.0
     p = Path(path)
     meta = convention_meta(convention)
+    if p.suffix.lower() in FLOAT_SUFFIXES and convention is GreenChannel.DIRECTX:
+        n = flip_stored_green(n)  # floats: -y
     if p.suffix.lower() in COMPRESSED_SUFFIXES:  # BC5 with its mip chain, as engines load normal maps
         return write_compressed(p, n, "bc5", mips=True, convention=convention.value, overwrite=overwrite)[0]
     if p.suffix.lower() in FLOAT_SUFFIXES:
         return write_image(p, n, meta=meta, overwrite=overwrite)
     if p.suffix.lower() == ".tga" and bits != 8:
         raise NormalkitError(f"{p}: TGA holds 8 bits per channel (bits={bits}); use .png or .tif")
-    return write_image(p, encode(n, bits=bits, dither=dither), compression=compression, meta=meta,
-                       overwrite=overwrite)
+    # integers: quantised as OpenGL, DirectX's green flipped in the integer domain (max - g: exact both ways)
+    return write_image(p, encode(n, bits=bits, dither=dither, y=convention.value), compression=compression,
+                       meta=meta, overwrite=overwrite)

@@ -54,9 +54,10 @@ def _lib(name: str):
         raise NormalkitError(f"block compression needs {name}: pip install 'normalkit[compress]'") from None
 
 
-def _rgba8(normals: NDArray) -> NDArray:
-    """(H, W, 4) uint8: the 8-bit encoding of the map (rounding as docs/conventions.md), alpha 255."""
-    n = encode(np.ascontiguousarray(normals, np.float32), bits=8)
+def _rgba8(normals: NDArray, y: str = "opengl") -> NDArray:
+    """(H, W, 4) uint8: the 8-bit encoding of the map in convention ``y`` (rounding and DirectX's flip as
+    docs/conventions.md: the same texels a PNG holds), alpha 255."""
+    n = encode(np.ascontiguousarray(normals, np.float32), bits=8, y=y)
     out = np.empty(n.shape[:2] + (4,), np.uint8)
     out[..., :3] = n
     out[..., 3] = 255
@@ -79,14 +80,15 @@ def _bc7_params(quality: str):
     return p
 
 
-def encode_level(normals: NDArray, fmt: str, *, quality: str = "normal", alpha: NDArray | None = None) -> bytes:
-    """One level, (H, W, 3) float Y+ unit vectors, as the bytes of ``fmt`` (blocks row by row). ``alpha`` (H, W)
-    in [0, 1] goes into the alpha channel of rgba8 and bc7 (the Toksvig variance)."""
+def encode_level(normals: NDArray, fmt: str, *, quality: str = "normal", alpha: NDArray | None = None,
+                 y: str = "opengl") -> bytes:
+    """One level, (H, W, 3) float Y+ unit vectors, as the bytes of ``fmt`` (blocks row by row) in convention ``y``.
+    ``alpha`` (H, W) in [0, 1] goes into the alpha channel of rgba8 and bc7 (the Toksvig variance)."""
     if fmt not in FORMATS:
         raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     if quality not in QUALITIES:
         raise NormalkitError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
-    rgba = _rgba8(normals)
+    rgba = _rgba8(normals, y)
     if alpha is not None:
         if fmt not in ("rgba8", "bc7"):
             raise NormalkitError(f"toksvig: {fmt} has no alpha channel for the variance; use rgba8 or bc7")
@@ -150,10 +152,15 @@ def angular_error(reference: NDArray, decoded: NDArray) -> tuple[float, float, f
 
 
 def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "normal", measure: str = "all",
-             toksvig: bool = False) -> tuple[list[EncodedLevel], list[LevelReport]]:
-    """Encode a Y+ map (and its renormalised mip chain); report each level's angular error after decoding
-    (``measure``: "all" levels, "first" only level 0, "none": errors reported as NaN). ``toksvig`` puts each
-    level's Toksvig variance (docs/conventions.md: clip(sigma², 0, 1)) in the alpha channel (rgba8, bc7)."""
+             toksvig: bool = False, y: str = "opengl") -> tuple[list[EncodedLevel], list[LevelReport]]:
+    """Encode a Y+ map (and its renormalised mip chain), stored in convention ``y``; report each level's angular
+    error after decoding, read back as Y+ (``measure``: "all" levels, "first" only level 0, "none": errors reported
+    as NaN). ``toksvig`` puts each level's Toksvig variance (docs/conventions.md: clip(sigma², 0, 1)) in the alpha
+    channel (rgba8, bc7)."""
+    from ..codec import flip_stored_green
+    from ..conventions import GreenChannel, parse_green
+
+    directx = parse_green(y) is GreenChannel.DIRECTX
     from .mips import mip_chain
 
     if toksvig and fmt not in ("rgba8", "bc7"):
@@ -166,10 +173,11 @@ def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "
     for i, level in enumerate(levels):
         h, w = level.shape[:2]
         t = time.perf_counter()
-        data = encode_level(level, fmt, quality=quality, alpha=chain[i].variance if chain and toksvig else None)
+        data = encode_level(level, fmt, quality=quality, alpha=chain[i].variance if chain and toksvig else None, y=y)
         seconds = time.perf_counter() - t
         if measure == "all" or (measure == "first" and i == 0):
-            mean, p99, mx = angular_error(level, texels_to_normals(decode_level(data, w, h, fmt)))
+            texels = decode_level(data, w, h, fmt)
+            mean, p99, mx = angular_error(level, texels_to_normals(flip_stored_green(texels) if directx else texels))
         else:
             mean = p99 = mx = float("nan")
         out.append(EncodedLevel(w, h, data))
