@@ -118,7 +118,7 @@ def test_the_page_lists_no_option_of_its_own():
 def test_the_manifest_validator_is_the_declaration(tmp_path, name):
     """A manifest row takes every option by its name, refuses what the declaration refuses (naming the option)
     and what no declaration has (with the closest name)."""
-    from normalkit.batch.jobs import job_from_row
+    from normalkit.batch.manifest import job_from_row
 
     op = OPERATIONS[name]
     row = {"command": name, "output": str(tmp_path / "o.png")}

@@ -12,8 +12,9 @@ from pathlib import Path
 from typing import IO
 
 from ..errors import INTERNAL, PARTIAL, NormalkitError
-from .jobs import Job, Result, is_url, local
+from .jobs import Job, Result
 from .ledger import Ledger, _exists
+from .storage import is_url, local
 
 __all__ = ["INTERNAL", "PARTIAL", "default_ledger", "group_jobs", "run_jobs"]
 #: The scheduler's cost of one task, measured on 127.0.0.1 (benchmarks/batch.py: 1.6 ms on 2 busy cores).

@@ -15,7 +15,8 @@ import time
 from pathlib import Path
 from typing import IO
 
-from .jobs import Job, Result, is_url, local, sha256_file
+from .jobs import Job, Result
+from .storage import is_url, local, sha256_file
 
 SYNC_SECONDS = 1.0
 
