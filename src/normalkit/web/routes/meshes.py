@@ -1,0 +1,93 @@
+"""Meshes for the 3D view: the built-in ones and the user's model, with MikkTSpace tangents, as base64 arrays."""
+
+from __future__ import annotations
+
+import base64
+import functools
+
+import numpy as np
+from fastapi import APIRouter, Request
+
+from ...errors import NormalkitError
+from .. import session as S
+from ..studio import read_body
+
+router = APIRouter()
+MESHES = ("sphere", "cube", "cylinder", "torus", "plane")
+
+
+def _mesh_payload(mesh) -> dict:
+    def b64(a, dtype):
+        return base64.b64encode(np.ascontiguousarray(a, dtype).tobytes()).decode()
+
+    return {"name": mesh.name, "vertices": len(mesh.positions), "triangles": len(mesh.faces),
+            "position": b64(mesh.positions, "<f4"), "normal": b64(mesh.normals, "<f4"),
+            "uv": b64(mesh.uvs[0], "<f4"), "tangent": b64(mesh.tangents, "<f4"),
+            "index": b64(mesh.faces.reshape(-1), "<u4")}
+
+
+@functools.lru_cache(maxsize=8)
+def builtin_mesh(name: str):
+    from ...mesh import cube, plane, torus, uv_sphere
+    from ...tangents import compute_tangents
+
+    if name not in MESHES:
+        raise NormalkitError(f"mesh: expected one of {', '.join(MESHES)}, got {name[:20]!r}")
+    make = {"sphere": lambda: uv_sphere(128, 256),  # 65,024 triangles
+            "cube": lambda: cube(1.6), "torus": lambda: torus(0.9, 0.38),
+            "plane": lambda: plane(2.0, 2.0), "cylinder": _cylinder}[name]
+    mesh, _ = compute_tangents(make())
+    return mesh.with_(name=name)
+
+
+def _cylinder():
+    from ...mesh import Mesh
+
+    rows, cols = 2, 96
+    a = np.linspace(0, 2 * np.pi, cols + 1)
+    y = np.linspace(-0.9, 0.9, rows)
+    pos = np.array([(np.sin(t) * 0.8, yy, np.cos(t) * 0.8) for yy in y[::-1] for t in a], np.float32)
+    nrm = np.array([(np.sin(t), 0.0, np.cos(t)) for _ in y for t in a], np.float32)
+    uv = np.array([(i / cols, r / (rows - 1)) for r in range(rows) for i in range(cols + 1)], np.float32)
+    faces = []
+    for i in range(cols):
+        a0, b0 = i, i + cols + 1
+        faces += [(a0, b0, a0 + 1), (a0 + 1, b0, b0 + 1)]
+    return Mesh(positions=pos, faces=np.array(faces), normals=nrm, uvs=[uv * (3.0, 1.0)], name="cylinder")
+
+
+@router.get("/api/mesh/{name}")
+def mesh(name: str):
+    """A built-in mesh with MikkTSpace tangents, as base64 little-endian arrays."""
+    return _mesh_payload(builtin_mesh(name))
+
+
+@router.post("/api/mesh")
+async def user_mesh(request: Request, name: str = "model.glb"):
+    """The user's glTF/GLB/OBJ, all primitives merged in world space, tangents as ``normalkit tangents``."""
+    import tempfile
+    from pathlib import Path
+
+    from ...mesh import vertex_normals
+    from ...ops.meshes import scene_mesh
+    from ...tangents import compute_tangents
+
+    data = await read_body(request)
+    safe = S.safe_name(name)
+    with tempfile.TemporaryDirectory(prefix="normalkit-mesh-") as tmp:
+        path = Path(tmp) / safe
+        path.write_bytes(data)
+        try:
+            m = scene_mesh(str(path), "model")
+        except NormalkitError as exc:
+            raise NormalkitError(str(exc).replace(str(path), safe)) from None
+    if not m.uvs:
+        raise NormalkitError(f"{safe}: has no texture coordinates, so a normal map cannot be placed on it")
+    if m.normals is None:
+        m = m.with_(normals=vertex_normals(m.positions, m.faces))
+    if m.tangents is None:
+        m, _ = compute_tangents(m)
+    lo, hi = m.positions.min(axis=0), m.positions.max(axis=0)  # fit the view: centred, within radius 1
+    centred = m.positions - (lo + hi) / 2
+    scale = 1.0 / max(float(np.sqrt((centred * centred).sum(axis=1).max())), 1e-12)
+    return _mesh_payload(m.with_(positions=centred * scale, name=safe))
