@@ -157,11 +157,11 @@ def _with_lights(src: Path, dst: Path) -> Path:
     """A copy of a glTF file with LIGHTS added as KHR_lights_punctual nodes (the rest untouched)."""
     import pygltflib
 
-    from normalkit.io.gltf import _light_def, light_matrix
+    from normalkit.io.gltf import light_def, light_matrix
 
     doc = pygltflib.GLTF2().load(str(src))
     doc.extensionsUsed = [*(doc.extensionsUsed or []), "KHR_lights_punctual"]
-    doc.extensions = {**(doc.extensions or {}), "KHR_lights_punctual": {"lights": [_light_def(lt) for lt in LIGHTS]}}
+    doc.extensions = {**(doc.extensions or {}), "KHR_lights_punctual": {"lights": [light_def(lt) for lt in LIGHTS]}}
     root = doc.scenes[doc.scene or 0]
     for i, lt in enumerate(LIGHTS):
         doc.nodes.append(pygltflib.Node(name=lt.name, matrix=light_matrix(lt),

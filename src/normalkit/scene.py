@@ -17,10 +17,14 @@ class TextureRef:
 
     image: int  #: index into Scene.images
     texcoord: int = 0  #: which UV set (TEXCOORD_0 or TEXCOORD_1)
-    scale: float = 1.0  #: normalTexture.scale (multiplies the map's x and y), or occlusionTexture.strength
+    #: the slot's factor: normalTexture.scale (multiplies the map's x and y) or occlusionTexture.strength
+    scale: float = 1.0
     offset: tuple[float, float] = (0.0, 0.0)  #: KHR_texture_transform
     rotation: float = 0.0
     uv_scale: tuple[float, float] = (1.0, 1.0)
+    #: the glTF slot it was read from ("normalTexture", "occlusionTexture", ...; io/gltf/constants.SLOTS), which
+    #: says what ``scale`` means; "" for a reference made in Python (the Material's field says the slot)
+    slot: str = ""
 
     def uv_matrix(self) -> NDArray:
         """3x3 matrix taking (u, v, 1) to the transformed UV (KHR_texture_transform: T * R * S)."""

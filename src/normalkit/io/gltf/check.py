@@ -12,14 +12,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..errors import NormalkitError
-
-COMPONENT_TYPES = {5120, 5121, 5122, 5123, 5125, 5126}
-COMPONENT_SIZE = {5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4}
-TYPE_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
-INDEX_TYPES = {5121, 5123, 5125}
-#: accessors without a bufferView are zeros of their full size: at most this many bytes of them, in all
-MAX_ZERO_BYTES = 1 << 28
+from ...errors import NormalkitError
+from .constants import COMPONENT_SIZE, COMPONENT_TYPES, INDEX_TYPES, MAX_ZERO_BYTES, TYPE_COMPONENTS
 
 
 class _Check:
