@@ -344,7 +344,7 @@ def test_a_pbr_scene_written_here_passes_the_khronos_validator(tmp_path, gltf_va
     assert back.base_color_texture is not None and back.base_color_texture.rotation == pytest.approx(0.3)
     assert (back.emissive_strength, back.alpha_mode, back.alpha_cutoff) == (3.0, "MASK", pytest.approx(0.3))
     assert back.occlusion_texture is not None and back.occlusion_texture.scale == 0.5  # its strength
-    assert (back.occlusion_texture.slot, back.normal_texture.slot) == ("occlusionTexture", "normalTexture")
+    assert (back.occlusion_texture.slot, back.base_color_texture.slot) == ("occlusionTexture", "baseColorTexture")
 
 
 def test_the_command_line_offers_the_renderers_choices():

@@ -19,13 +19,13 @@ from numpy.typing import NDArray
 from ..errors import NormalkitError
 from ..frame import FRAMES
 from ..mesh import Mesh
-from ..scene import ALPHA_MODES, ImageData, Light, Material, Scene
+from ..scene import ImageData, Light, Scene
 from .camera import Camera, frame_bounds
+from .draw import LIGHT_AOVS, SAMPLERS, draw_order, features, material_of, uniforms, world_determinant
 from .programs import ProgramCache
 
 SHADINGS = ("phong", "pbr")  #: lighting models: the lecture's Blinn-Phong, glTF's metallic-roughness
 NORMALS = ("normal-mapped", "flat", "vertex", "world-space")  #: where the shading normal comes from
-LIGHT_AOVS = ("diffuse", "specular")  #: AOVs that are lit (linear radiance of one lobe); the others are geometry
 AOVS = ("normal", "tangent", "bitangent", "uv", "normal-map", "interp-normal", "interp-tangent", *LIGHT_AOVS)
 TONE_MAPPINGS = ("neutral", "aces", "none")
 OUTPUTS = ("srgb8", "linear")
@@ -33,8 +33,6 @@ OUTPUTS = ("srgb8", "linear")
 #: below 1 after the neutral tone mapping (tested), as the lecture's default light does in its path.
 PBR_KEY_LUX = 2.0
 _GL_SRGB8_ALPHA8 = 0x8C43
-_SAMPLERS = {"u_normal_map": 0, "u_base_color_map": 1, "u_metallic_roughness_map": 2, "u_occlusion_map": 3,
-             "u_emissive_map": 4, "u_env_specular": 5, "u_brdf_lut": 6}
 
 
 def default_lights(shading: str) -> list[Light]:
@@ -335,7 +333,7 @@ class Renderer:
         fbo.clear(*bg, depth=1.0)
         self.ctx.enable(moderngl.DEPTH_TEST)
         t0 = time.perf_counter()
-        for inst, blend in self._draw_order(scene, view, s):
+        for inst, blend in draw_order(scene, view, s):
             if blend:
                 self.ctx.enable(moderngl.BLEND)
                 self.ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE,
@@ -363,111 +361,27 @@ class Renderer:
         self.timings = {"draw": t1 - t0, "finish": t2 - t1, "resolve": t3 - t2, "read": time.perf_counter() - t3}
         return result
 
-    def _draw_order(self, scene: Scene, view: NDArray, s: RenderSettings) -> list[tuple[Any, bool]]:
-        """Opaque and masked instances first, then blended ones from far to near (by their boxes' centres)."""
-        solid: list[tuple[Any, bool]] = []
-        blended: list[tuple[float, int, Any]] = []
-        for inst in scene.instances:
-            mat = self._material(scene, inst.mesh)
-            if mat.alpha_mode == "BLEND" and s.aov is None:
-                lo, hi = inst.mesh.bounds()
-                centre = inst.world @ np.array([*((lo + hi) / 2), 1.0])
-                blended.append(((view @ centre)[2], len(blended), inst))  # camera looks down -Z: far is low
-            else:
-                solid.append((inst, False))
-        return solid + [(inst, True) for _, _, inst in sorted(blended, key=lambda t: (t[0], t[1]))]
-
-    @staticmethod
-    def _material(scene: Scene, mesh: Mesh) -> Material:
-        if mesh.material is not None and 0 <= mesh.material < len(scene.materials):
-            return scene.materials[mesh.material]
-        return Material()
-
     def _draw(self, scene: Scene, inst, s: RenderSettings, view: NDArray, proj: NDArray, camera: Camera,
               lights: list[Light], env, blend: bool) -> None:
+        """One instance: the features, bindings and uniforms of render/draw.py, uploaded; then the draw call."""
         import moderngl
 
-        mesh = inst.mesh
-        mat = self._material(scene, mesh)
-        if mat.alpha_mode not in ALPHA_MODES:
-            raise NormalkitError(f"material {mat.name!r}: alpha mode {mat.alpha_mode!r} is not one of "
-                                 f"{', '.join(ALPHA_MODES)}")
-        colour = s.aov is None or s.aov in LIGHT_AOVS
-        textures: list[tuple[str, Any, str]] = []  # (uniform prefix, TextureRef, kind)
-        defines = []
-        if mat.normal_texture is not None and (s.normals in ("normal-mapped", "world-space")
-                                               or s.aov == "normal-map"):
-            defines.append("HAS_NORMAL_MAP")
-            textures.append(("u_normal", mat.normal_texture, "normal"))
-        if colour or mat.alpha_mode == "MASK":
-            for prefix, ref, kind, define in (
-                    ("u_base_color", mat.base_color_texture, "base", "HAS_BASE_COLOR_MAP"),
-                    ("u_metallic_roughness", mat.metallic_roughness_texture, "data", "HAS_METALLIC_ROUGHNESS_MAP"),
-                    ("u_occlusion", mat.occlusion_texture, "data", "HAS_OCCLUSION_MAP"),
-                    ("u_emissive", mat.emissive_texture, "emissive", "HAS_EMISSIVE_MAP")):
-                if ref is None or (kind != "base" and not colour):
-                    continue
-                if prefix == "u_metallic_roughness" and s.shading != "pbr":
-                    continue
-                defines.append(define)
-                textures.append((prefix, ref, kind))
-            if mesh.colors is not None:
-                defines.append("HAS_VERTEX_COLOR")
-        if mat.alpha_mode == "MASK":
-            defines.append("ALPHA_MASK")
-        if blend:
-            defines.append("ALPHA_BLEND")
-        if s.frame == "orthonormal":
-            defines.append("FRAME_ORTHONORMAL")
-        if mat.double_sided:
-            defines.append("DOUBLE_SIDED")
-        if s.normals != "normal-mapped":
-            defines.append("NORMALS_" + s.normals.upper().replace("-", "_"))
-        if s.aov is not None:
-            defines.append("AOV_" + s.aov.upper().replace("-", "_"))
-        if colour and s.shading == "pbr":
-            defines.append("LIGHTING_PBR")
-            if env is not None:
-                defines.append("HAS_ENVIRONMENT")
-        if s.aov is None and s.output == "linear":
-            defines.append("OUTPUT_LINEAR")
-        elif s.tone() != "none":
-            defines.append("TONEMAP_" + s.tone().upper())
-        prog = self.programs.get("mesh.vert", "mesh.frag", tuple(defines))
-        world = np.asarray(inst.world, float)
-        m3 = world[:3, :3]
-        det = float(np.linalg.det(m3))
+        det = world_determinant(inst.world)
         if abs(det) < 1e-30:
             return  # a node scaled to nothing draws nothing
-        uniforms: dict[str, Any] = {
-            "u_world": world, "u_world_inverse_transpose": np.linalg.inv(m3).T, "u_view_projection": proj @ view,
-            "u_det_sign": 1.0 if det > 0 else -1.0, "u_eye": np.asarray(camera.eye, float),
-            "u_base_color": np.asarray(mat.base_color, float), "u_normal_y_sign": -1.0 if s.normal_map_y == "directx"
-            else 1.0, "u_handedness_use": 0.0 if s.ignore_handedness else 1.0,
-            "u_ambient": np.full(3, s.ambient), "u_specular": s.specular, "u_shininess": s.shininess,
-            "u_metallic": float(mat.metallic), "u_roughness": float(mat.roughness),
-            "u_emissive": np.asarray(mat.emissive, float) * mat.emissive_strength,
-            "u_alpha_cutoff": float(mat.alpha_cutoff), "u_exposure": 2.0 ** s.exposure,
-            "u_light_count": len(lights),
-        }
-        for prefix, ref, kind in textures:
-            tex = self._texture(scene, ref.image, kind)
+        mat = material_of(scene, inst.mesh)
+        f = features(mat, inst.mesh, s, environment=env is not None, blend=blend)
+        prog = self.programs.get("mesh.vert", "mesh.frag", f.defines)
+        for b in f.bindings:
+            tex = self._texture(scene, b.ref.image, b.kind)
             tex.anisotropy = s.anisotropy
-            tex.use(location=_SAMPLERS[prefix + "_map"])
-            uniforms[prefix + "_map"] = _SAMPLERS[prefix + "_map"]
-            uniforms[prefix + "_uv"] = ref.uv_matrix()
-            uniforms[prefix + "_set"] = 1 if ref.texcoord == 1 and len(mesh.uvs) > 1 else 0
-        uniforms["u_normal_scale"] = mat.normal_texture.scale if mat.normal_texture is not None else 1.0
-        uniforms["u_occlusion_strength"] = mat.occlusion_texture.scale if mat.occlusion_texture is not None else 1.0
-        if "HAS_ENVIRONMENT" in defines:
+            tex.use(location=b.unit)
+        if f.environment:
             pre, env_tex = env
-            env_tex.use(location=_SAMPLERS["u_env_specular"])
-            self._brdf_lut().use(location=_SAMPLERS["u_brdf_lut"])
-            uniforms.update(u_env_specular=_SAMPLERS["u_env_specular"], u_brdf_lut=_SAMPLERS["u_brdf_lut"],
-                            u_env_sh=pre.sh, u_env_max_lod=float(len(pre.levels) - 1),
-                            u_env_intensity=float(s.environment_intensity))
-        uniforms.update(_light_uniforms(lights))
-        for name, value in uniforms.items():
+            env_tex.use(location=SAMPLERS["u_env_specular"])
+            self._brdf_lut().use(location=SAMPLERS["u_brdf_lut"])
+        for name, value in uniforms(inst, mat, f, s, view, proj, camera, lights,
+                                    env[0] if f.environment else None).items():
             if name not in prog:
                 continue
             a = np.asarray(value)
@@ -482,7 +396,7 @@ class Renderer:
         else:
             self.ctx.enable(moderngl.CULL_FACE)
             self.ctx.front_face = "ccw" if det > 0 else "cw"  # a mirroring world matrix turns the winding
-        self._mesh_arrays(mesh, prog).render(moderngl.TRIANGLES)
+        self._mesh_arrays(inst.mesh, prog).render(moderngl.TRIANGLES)
 
     def release(self) -> None:
         self._forget(None)
@@ -493,25 +407,6 @@ class Renderer:
         if self._lut is not None:
             self._lut.release()
         self.ctx.release()
-
-
-def _light_uniforms(lights: list[Light]) -> dict[str, NDArray]:
-    """The lights as lights.glsl reads them (8 slots)."""
-    pos, direction, params, col = np.zeros((8, 4)), np.zeros((8, 3)), np.zeros((8, 4)), np.zeros((8, 3))
-    for i, light in enumerate(lights):
-        pos[i, :3] = light.vector
-        pos[i, 3] = {"directional": 0.0, "point": 1.0, "spot": 2.0}[light.kind]
-        d = np.asarray(light.direction, float)
-        direction[i] = d / max(float(np.linalg.norm(d)), 1e-30)
-        if light.range is not None:
-            params[i, 0] = 1.0 / light.range
-        if light.kind == "spot":  # KHR_lights_punctual: saturate(cd * scale + offset)^2
-            cos_outer, cos_inner = np.cos(light.outer_cone), np.cos(light.inner_cone)
-            scale = 1.0 / max(1e-3, cos_inner - cos_outer)
-            params[i, 1], params[i, 2] = scale, -cos_outer * scale
-        col[i] = np.asarray(light.color, float) * light.intensity
-    return {"u_light_position": pos, "u_light_direction": direction, "u_light_params": params,
-            "u_light_color": col}
 
 
 @functools.cache
