@@ -5,6 +5,7 @@ handlers first thing; batch workers install them when they start."""
 from __future__ import annotations
 
 import signal
+import sys
 
 
 class Terminated(KeyboardInterrupt):
@@ -15,8 +16,23 @@ class Terminated(KeyboardInterrupt):
         self.signum = signum
 
 
+#: the last SIGTERM/SIGHUP received: kept even where Python swallows the exception (a finaliser, a callback
+#: that ignores exceptions), so that the program still ends as terminated, never as a success
+received: int | None = None
+
+
 def _raise_terminated(signum, frame):  # noqa: ANN001 - the signal module's signature
+    global received
+    received = signum
     raise Terminated(signum)
+
+
+def _unraisable(info) -> None:  # noqa: ANN001 - sys.UnraisableHookArgs
+    """An interrupt raised where Python cannot raise it (a finaliser, a callback) is not an error to print: the
+    signal is recorded in ``received`` and the program ends as interrupted. Anything else goes to the default."""
+    if isinstance(info.exc_value, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(info)
 
 
 def install_signal_handlers() -> None:
@@ -24,6 +40,7 @@ def install_signal_handlers() -> None:
     for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if sig is not None:
             signal.signal(sig, _raise_terminated)
+    sys.unraisablehook = _unraisable
 
 
 def exit_status(exc: KeyboardInterrupt) -> int:

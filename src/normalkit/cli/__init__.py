@@ -43,14 +43,17 @@ def entry() -> None:  # pragma: no cover - the console script
     """``normalkit`` console script: signal handlers first, then :func:`main`, then leave without interpreter
     teardown (every output is renamed into place before ``main`` returns; what remains is llvmlite's teardown,
     ~0.25 s that does nothing for us)."""
-    from .._signals import exit_status, install_signal_handlers
+    from .. import _signals
 
-    install_signal_handlers()
+    _signals.install_signal_handlers()
     try:
         code = main()
     except KeyboardInterrupt as exc:  # while the modules load: nothing was started, nothing is left
         print("normalkit: interrupted", file=sys.stderr)
-        code = exit_status(exc)
+        code = _signals.exit_status(exc)
+    if _signals.received is not None and code < 128:  # a signal whose exception Python swallowed somewhere
+        print("normalkit: interrupted", file=sys.stderr)
+        code = 128 + _signals.received
     for stream in (sys.stdout, sys.stderr):
         if stream is not None:  # None where the shell closed it
             stream.flush()
