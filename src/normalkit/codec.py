@@ -42,6 +42,13 @@ def encode(normals: NDArray, *, bits: int = 8, dither: bool = False, seed: int =
     Returns
     -------
     (H, W, C) uint8 or uint16
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> flat = np.array([[[0.0, 0.0, 1.0]]], np.float32)
+    >>> encode(flat).tolist(), encode(flat, y="directx").tolist(), encode(flat, bits=16).tolist()
+    ([[[128, 128, 255]]], [[[128, 127, 255]]], [[[32768, 32768, 65535]]])
     """
     if bits not in (8, 16):
         raise NormalkitError(f"bits: expected 8 or 16, got {bits!r}")
@@ -87,6 +94,14 @@ def decode(texels: NDArray, *, normalize: bool = True) -> NDArray:
     Returns
     -------
     (H, W, 3) float32
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> [round(float(v), 4) for v in decode(np.array([[[255, 128, 128]]], np.uint8), normalize=False)[0, 0]]
+    [1.0, 0.0039, 0.0039]
+    >>> [round(float(v), 4) for v in decode(np.array([[[128, 128]]], np.uint8))[0, 0]]  # two channels: z rebuilt
+    [0.0039, 0.0039, 1.0]
     """
     _check_vectors(texels, "texels", (2, 3, 4))
     if texels.dtype == np.uint8:

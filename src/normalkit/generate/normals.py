@@ -89,6 +89,18 @@ def normals_from_height(
     Returns
     -------
     (H, W, 3) float32 unit vectors, or uint8 / uint16 texels when ``bits`` is given
+
+    Examples
+    --------
+    A ramp rising by 0.25 per texel to the right, strength 2: n ∝ (-0.5, 0, 1) with any kernel.
+
+    >>> import numpy as np
+    >>> ramp = np.tile(np.arange(8, dtype=np.float32) * 0.25, (8, 1))
+    >>> n = normals_from_height(ramp, strength=2.0, edges="clamp")
+    >>> [round(float(v), 4) for v in n[4, 4]]
+    [-0.4472, 0.0, 0.8944]
+    >>> normals_from_height(np.zeros((4, 4), np.float32), bits=8)[0, 0].tolist()  # flat
+    [128, 128, 255]
     """
     from ._kernels import gradient_kernel, normals_kernel
 

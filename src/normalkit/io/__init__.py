@@ -19,13 +19,18 @@ from .images import (
 )
 
 
-def load_scene(path):  # noqa: ANN001 - thin lazy wrapper, documented in .meshes
+def load_scene(path):  # noqa: ANN001 - thin lazy wrapper of .meshes.load_scene
+    """Read a .gltf/.glb/.obj/.ply file into a :class:`~normalkit.scene.Scene`: instances (a mesh in its own
+    space and its world matrix), materials, images and lights. Bad files are refused with one line naming the
+    file and the field (docs/hardening.md)."""
     from .meshes import load_scene as _load
 
     return _load(path)
 
 
 def write_gltf(path, scene, *, overwrite: bool = False):  # noqa: ANN001
+    """Write a scene as .gltf or .glb (by the suffix), atomically; a scene read from glTF keeps its document
+    (nodes, materials, animations...), its vertex data replaced by the scene's meshes, TANGENT included."""
     from .gltf import write_gltf as _write
 
     return _write(path, scene, overwrite=overwrite)

@@ -15,6 +15,13 @@ def flip_green(normals: NDArray) -> NDArray:
     """Switch between OpenGL (Y+) and DirectX (Y-) maps: negate Y. Applying it twice is the identity.
 
     normals : (H, W, 3) float -> (H, W, 3) float32
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> up = np.array([[[0.0, 0.6, 0.8]]], np.float32)
+    >>> flip_green(up).tolist()
+    [[[0.0, -0.6000000238418579, 0.800000011920929]]]
     """
     _check_vectors(normals)
     out = np.array(normals, dtype=np.float32)
@@ -34,6 +41,16 @@ def blend(base: NDArray, detail: NDArray, *, method: str = "rnm") -> NDArray:
     * ``linear``: normalize(b + d), the naive average (shown for comparison).
 
     Returns (H, W, 3) float32 unit vectors.
+
+    Examples
+    --------
+    A flat detail leaves the base as it was:
+
+    >>> import numpy as np
+    >>> base = np.array([[[0.6, 0.0, 0.8]]], np.float32)
+    >>> flat = np.array([[[0.0, 0.0, 1.0]]], np.float32)
+    >>> np.allclose(blend(base, flat), base)
+    True
     """
     _check_vectors(base, "base")
     _check_vectors(detail, "detail")

@@ -130,12 +130,24 @@ def _preload(bits: int | None) -> None:
 
 def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAULTS, *,  # noqa: A002
              overwrite: bool = False) -> Result:
-    """Make a tangent-space normal map of an image used as height and write it to ``output``.
+    """Make a tangent-space normal map of an image used as height and write it to ``output`` (the suffix picks
+    the format: .png/.tga/.tif integers of ``options.bits``, .exr/.npy float, .dds/.ktx2 BC5 with mips).
 
     Examples
     --------
-    >>> from normalkit.ops import generate, GenerateOptions
-    >>> generate("rocks.png", "rocks_n.png", GenerateOptions(strength=12))  # doctest: +SKIP
+    >>> import pathlib, tempfile
+    >>> import numpy as np
+    >>> from normalkit import write_image
+    >>> from normalkit.ops import GenerateOptions, generate
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> src = write_image(folder / "flat.png", np.zeros((8, 8), np.uint8))
+    >>> result = generate(src, folder / "flat_n.png", GenerateOptions(strength=12, y="directx"))
+    >>> result.outputs == [folder / "flat_n.png"], result.summary.startswith("wrote")
+    (True, True)
+    >>> GenerateOptions(min_z=1.0)
+    Traceback (most recent call last):
+    ...
+    normalkit.errors.NormalkitError: min_z: expected a number in [0, 1), got 1.0
     """
     import threading
 
