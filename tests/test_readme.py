@@ -106,14 +106,13 @@ def test_every_command_line_in_the_readme_runs(stand_ins):
 
 
 def test_the_readme_python_block_runs(stand_ins):
-    """The Python block, with the names it leaves to the reader (high_mesh, low_mesh; its own files) made."""
-    from normalkit.bake.examples import panel_pair
-
+    """The Python block, on the stand-in files it names."""
     code = next(b for b in _blocks("python") if "import normalkit as nk" in b)
-    high, low = panel_pair(resolution=32)
-    namespace = {"high_mesh": high, "low_mesh": low}
-    code = code.replace("size=2048", "size=64")  # the one change: a small bake
+    assert "panel_pair()" in code and "size=2048" in code
+    code = code.replace("panel_pair()", "panel_pair(resolution=32)").replace("size=2048", "size=64")  # small
+    namespace: dict = {}
     exec(compile(code, str(README), "exec"), namespace)
     assert namespace["result"].pixels.shape == (540, 960, 4)
     assert namespace["baked"].normals.shape == (64, 64, 3)
     assert Path("model_t.glb").exists() and Path("bricks_n.png").exists()
+    assert namespace["done"].outputs == [Path("rocks_n.png")] and namespace["done"].summary == "wrote rocks_n.png"
