@@ -224,6 +224,9 @@ def test_workers_option_starts_a_local_cluster(tmp_path):
     src = _textures(tmp_path / "in", 3)
     code, _, err = run("generate", *map(str, src), "-o", str(tmp_path / "out"), "--workers", "2")
     assert code == 0 and "Dask cluster at" in err and len(_bytes(tmp_path / "out")) == 3, err
+    import re
+
+    assert all(re.match(r"\d+(/\d+)? jobs?\b", line) for line in err.splitlines()), err  # normalkit's lines only
 
 
 def test_ctrl_c_stops_cleanly_and_resume_finishes(tmp_path):

@@ -3,6 +3,7 @@ processes). Both take groups of jobs and yield each group's results as it finish
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 from collections.abc import Iterator, Sequence
@@ -128,6 +129,9 @@ def connect(*, scheduler: str | None = None, workers: int | None = None):
         return DaskExecutor(client, owns_client=True)
     assert workers is not None
     # the dashboard (when bokeh is installed) and the scheduler's HTTP endpoints on a free port, never 8787's
+    # Dask's own log lines (nanny restarts, "unmanaged memory" and port warnings) stay out of the terminal:
+    # what the batch has to say it says itself (NORMALKIT_DEBUG lets them through)
+    quiet = logging.DEBUG if os.environ.get("NORMALKIT_DEBUG") else logging.CRITICAL
     cluster = LocalCluster(n_workers=workers, threads_per_worker=max(1, (os.cpu_count() or 1) // workers),
-                           processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0")
+                           processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=quiet)
     return DaskExecutor(Client(cluster), cluster=cluster)
