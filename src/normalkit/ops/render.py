@@ -117,7 +117,7 @@ class RenderOptions(Options):
                                       "default for phong)", choices=TONE_MAPPINGS)
     frame: str = option("mikktspace", "how the pixel stage rebuilds T, B, N (docs/conventions.md)", choices=FRAMES)
     aov: str | None = option(None, "write this quantity as float32 instead of colour", choices=AOV_CHOICES)
-    samples: int = option(4, "MSAA samples (colour only)", lo=0, hi=16, metavar="N")
+    samples: int = option(4, "MSAA samples (colour only; 1: none)", lo=1, hi=16, metavar="N")
 
 
 def _unknown_scene(name: str) -> NormalkitError:

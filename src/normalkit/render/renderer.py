@@ -391,11 +391,13 @@ class Renderer:
                 prog[name].write(a.T.astype("f4").tobytes())  # GLSL matrices are column-major
             else:
                 prog[name].write(a.astype("f4").tobytes())
+        # a mirroring world matrix turns the winding: the front face follows it, for culling and for
+        # gl_FrontFacing (a double-sided surface's back side is told by it)
+        self.ctx.front_face = "ccw" if det > 0 else "cw"
         if mat.double_sided:
             self.ctx.disable(moderngl.CULL_FACE)
         else:
             self.ctx.enable(moderngl.CULL_FACE)
-            self.ctx.front_face = "ccw" if det > 0 else "cw"  # a mirroring world matrix turns the winding
         self._mesh_arrays(inst.mesh, prog).render(moderngl.TRIANGLES)
 
     def release(self) -> None:

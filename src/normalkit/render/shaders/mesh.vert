@@ -1,4 +1,7 @@
-// The lecture's vertex stage: normals by the world inverse-transpose, tangents by the world matrix.
+// The lecture's vertex stage: normals by the world inverse-transpose, tangents by the world matrix, each then
+// normalised, so a node's scale does not weigh the normal map (the inverse-transpose gives N a length of 1/s and
+// the matrix gives T a length of s). MikkTSpace's "do not normalise" is about the interpolated vectors in the
+// pixel stage, not the model matrix. The NumPy twin is Mesh.transformed; the baker uses it too.
 #version 330 core
 
 layout(location = 0) in vec3 a_position;
@@ -14,7 +17,7 @@ uniform mat4 u_view_projection;
 uniform float u_det_sign;  // sign of det(world): a mirroring transform flips the handedness
 
 out vec3 v_world_position;
-out vec3 v_normal;   // interpolated, not normalised (the frame rule decides)
+out vec3 v_normal;   // unit here, interpolated without normalising (the frame rule decides)
 out vec4 v_tangent;
 out vec2 v_uv;
 out vec2 v_uv1;
@@ -23,8 +26,11 @@ out vec4 v_color;
 void main() {
     vec4 world_position = u_world * vec4(a_position, 1.0);
     v_world_position = world_position.xyz;
-    v_normal = u_world_inverse_transpose * a_normal;
-    v_tangent = vec4(mat3(u_world) * a_tangent.xyz, a_tangent.w * u_det_sign);
+    vec3 n = u_world_inverse_transpose * a_normal;
+    vec3 t = mat3(u_world) * a_tangent.xyz;
+    float nn = dot(n, n), tt = dot(t, t);
+    v_normal = nn > 0.0 ? n * inversesqrt(nn) : n;   // a missing tangent (zero) stays zero
+    v_tangent = vec4(tt > 0.0 ? t * inversesqrt(tt) : t, a_tangent.w * u_det_sign);
     v_uv = a_uv;
     v_uv1 = a_uv1;
     v_color = a_color;
