@@ -52,3 +52,56 @@ def test_a_node_scale_renders_as_the_same_scale_in_the_vertices(renderer, diag):
 
     flat = renderer.render(_scene(world, baked=False), dataclasses.replace(s, normals="vertex")).pixels[..., :3]
     assert np.abs(by_node - flat.astype(int))[covered].mean() > 5
+
+
+def _quad(tangents: np.ndarray | None = None):
+    from normalkit.mesh import Mesh
+
+    n = 16  # a 16x16-cell grid over [0, 1]², normal +Z
+    g = np.linspace(0.0, 1.0, n + 1, dtype=np.float32)
+    x, y = np.meshgrid(g, g)
+    pos = np.stack([x.ravel(), y.ravel(), np.zeros(x.size, np.float32)], axis=1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    uv0 = np.stack([x.ravel(), y.ravel()], axis=1).astype(np.float32)
+    uv1 = np.stack([1.0 - uv0[:, 1], uv0[:, 0]], axis=1).astype(np.float32)  # a quarter turn of set 0
+    normals = np.tile(np.array([0, 0, 1], np.float32), (len(pos), 1))
+    return Mesh(positions=pos, faces=faces, normals=normals, uvs=[uv0, uv1], tangents=tangents, material=0)
+
+
+def test_tangents_come_from_the_uv_set_the_normal_texture_reads(tmp_path):
+    """A TEXCOORD_1 normal map on a file without TANGENT renders as the same file with the analytic tangent of
+    set 1: u1 grows along -y, so T = (0, -1, 0), and a rotation of the UVs keeps the handedness of set 0."""
+    pytest.importorskip("moderngl")
+    import json
+
+    from normalkit.io import write_gltf
+    from normalkit.ops import RenderOptions, render
+
+    from .test_cli import run
+
+    w0 = float(compute_tangents(_quad())[0].tangents[0, 3])
+    np.testing.assert_allclose(compute_tangents(_quad())[0].tangents[:, :3], [[1, 0, 0]] * 289, atol=1e-6)
+    analytic = np.tile(np.array([0.0, -1.0, 0.0, w0], np.float32), (289, 1))
+    n = encode(normals_from_height(periodic_height(64, seed=8), strength=10.0), bits=8)
+    mat = Material(normal_texture=TextureRef(0, texcoord=1))
+    for name, mesh in (("bare", _quad()), ("analytic", _quad(analytic))):
+        write_gltf(tmp_path / f"{name}.glb", Scene(instances=[Instance(mesh, np.eye(4))], materials=[mat],
+                                                  images=[ImageData(b"", "image/png", "n", n)]))
+    aov = {}
+    for name in ("bare", "analytic"):
+        for what in ("tangent", "normal"):
+            out = tmp_path / f"{name}_{what}.npy"
+            render(str(tmp_path / f"{name}.glb"), out, RenderOptions(aov=what, size="96x96", ortho=0.6,
+                                                                     camera="0.5,0.5,2:0.5,0.5,0"))
+            aov[name, what] = np.load(out)
+    mask = ~np.isnan(aov["bare", "normal"][..., 0])
+    assert mask.mean() > 0.5
+    np.testing.assert_allclose(aov["bare", "tangent"][mask], [[0, -1, 0]] * int(mask.sum()), atol=1e-4)
+    cos = np.clip((aov["bare", "normal"][mask] * aov["analytic", "normal"][mask]).sum(axis=1), -1, 1)
+    assert np.degrees(np.arccos(cos)).mean() <= 0.5
+    code, text, _ = run("tangents", str(tmp_path / "bare.glb"), "-o", str(tmp_path / "t.glb"), "--json")
+    assert code == 0 and set(json.loads(text)["uv_sets"].values()) == {1}  # and says which set
+    code, text, _ = run("info", str(tmp_path / "bare.glb"), "--json")
+    assert json.loads(text)["primitives"][0]["tangent_uv_set"] == 1

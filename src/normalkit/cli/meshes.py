@@ -41,7 +41,8 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
     print(f"{args.mesh}: {len(prims)} primitive(s), {len(mats)} material(s), {info['images']} image(s)", file=out)
     for p in prims:
         print(f"  {p['name']}: {p['vertices']} vertices, {p['triangles']} triangles, {', '.join(p['attributes'])}, "
-              f"material {p['material']}", file=out)
+              f"material {p['material']}" + (f", tangents from TEXCOORD_{p['tangent_uv_set']}"
+                                              if p["tangent_uv_set"] else ""), file=out)
     for i, mt in enumerate(mats):
         nm = mt["normal_map"]
         extras = [f"metallic {mt['metallic']:g}", f"roughness {mt['roughness']:g}"]

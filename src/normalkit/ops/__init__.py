@@ -27,7 +27,7 @@ from ..options import Options
 from ._result import Result
 from .maps import BlendOptions, CheckOptions, ConvertOptions, EncodeOptions, HeightOptions, MipsOptions
 from .meshes import BakeOptions, InfoOptions, TangentsOptions
-from .render import RenderOptions
+from .rendering import RenderOptions
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class Operation:
 
 _FUNCTIONS = {"generate": "maps:generate", "convert": "maps:convert", "check": "maps:check",
               "blend": "maps:blend", "height": "maps:height", "mips": "maps:mips", "encode": "maps:encode",
-              "tangents": "meshes:tangents", "info": "meshes:info", "bake": "meshes:bake", "render": "render:render"}
+              "tangents": "meshes:tangents", "info": "meshes:info", "bake": "meshes:bake", "render": "rendering:render"}
 
 OPERATIONS: dict[str, Operation] = {op.name: op for op in (
     Operation("generate", GenerateOptions, ("input",), help="normal map from a colour or height image"),

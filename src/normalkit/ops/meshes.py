@@ -59,6 +59,15 @@ def tangent_kernels(method: str) -> tuple:
     return tuple(getattr(mk, n) for n in dir(mk) if hasattr(getattr(mk, n), "_cache"))
 
 
+def tangent_uv_set(scene: Any, mesh: Any) -> int:
+    """The UV set a mesh's tangents come from: its normal texture's (glTF 3.7.2.1: tangents SHOULD be computed
+    from the set the normal texture reads), else 0."""
+    mats = scene.materials
+    mat = mats[mesh.material] if mesh.material is not None and 0 <= mesh.material < len(mats) else None
+    k = mat.normal_texture.texcoord if mat is not None and mat.normal_texture is not None else 0
+    return k if k < len(mesh.uvs) else 0
+
+
 def each_primitive(scene: Any, make: Any) -> None:
     """``inst.mesh = make(inst.mesh)`` for every instance, each source primitive once even where several nodes
     place it (they share the result)."""
@@ -83,10 +92,12 @@ def tangents(input: PathLike, output: PathLike, options: TangentsOptions = Tange
               "negative_w_corners": 0}
     notes: list[str] = []
     count = [0]
+    sets: dict[str, int] = {}
 
     def make(mesh: Any) -> Any:
+        uv_set = sets[mesh.name] = tangent_uv_set(scene, mesh)
         with naming(str(input)):
-            out, report = compute_tangents(mesh, method=options.method)
+            out, report = compute_tangents(mesh, method=options.method, uv_set=uv_set)
         for k in totals:
             totals[k] += getattr(report, k)
         notes.extend(f"{mesh.name}: {n}" for n in report.notes)
@@ -96,8 +107,12 @@ def tangents(input: PathLike, output: PathLike, options: TangentsOptions = Tange
     each_primitive(scene, make)
     path = write_gltf(output, scene, overwrite=overwrite)
     seconds = round(time.perf_counter() - t0, 3)
-    report = {"method": options.method, **totals, "primitives": count[0], "seconds": seconds, "notes": notes,
-              "output": str(output)}
+    report = {"method": options.method, **totals, "primitives": count[0], "uv_sets": sets, "seconds": seconds,
+              "notes": notes, "output": str(output)}
+    other = sorted({k for k in sets.values() if k})
+    if other:
+        notes.append(f"tangents from TEXCOORD_{'/'.join(map(str, other))} where the normal texture reads that set: "
+                     + ", ".join(n for n, k in sets.items() if k))
     line = (f"wrote {output}: {totals['triangles']} triangles, {totals['vertices_in']} -> {totals['vertices_out']} "
             f"vertices, {totals['negative_w_corners']} corners with w = -1, {totals['degenerate_triangles']} "
             f"degenerate triangles ({options.method}, {seconds} s)")
@@ -116,7 +131,7 @@ def info(input: PathLike, options: InfoOptions = InfoOptions()) -> Result:  # no
             [f"TEXCOORD_{i}" for i in range(len(m.uvs))] + (["TANGENT"] if m.tangents is not None else [])
         prims.append({"name": m.name, "source": list(inst.source), "vertices": len(m.positions),
                       "triangles": len(m.faces), "attributes": attrs, "material": m.material,
-                      "has_tangents": m.tangents is not None})
+                      "has_tangents": m.tangents is not None, "tangent_uv_set": tangent_uv_set(scene, m)})
     mats = [{"name": mt.name, "double_sided": mt.double_sided,
              "normal_map": None if mt.normal_texture is None else {
                  "image": mt.normal_texture.image, "scale": mt.normal_texture.scale,

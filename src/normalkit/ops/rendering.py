@@ -148,7 +148,7 @@ def load_render_scene(name: str, *, uv_scale: float = 1.0, normal_map: bool = Fa
     from ..io import load_scene
     from ..mesh import vertex_normals
     from ..tangents import compute_tangents
-    from .meshes import each_primitive
+    from .meshes import each_primitive, tangent_uv_set
 
     scene = load_scene(name)
     made: dict[str, list[str]] = {"normals": [], "MikkTSpace tangents": []}
@@ -160,8 +160,8 @@ def load_render_scene(name: str, *, uv_scale: float = 1.0, normal_map: bool = Fa
         mat = scene.materials[mesh.material] if mesh.material is not None else None
         mapped = normal_map or (mat is not None and mat.normal_texture is not None)
         if mapped and mesh.tangents is None and mesh.uvs:
-            with naming(name):
-                mesh, _ = compute_tangents(mesh)
+            with naming(name):  # from the UV set the normal texture reads
+                mesh, _ = compute_tangents(mesh, uv_set=tangent_uv_set(scene, mesh))
             made["MikkTSpace tangents"].append(mesh.name)
         return mesh
 
