@@ -105,3 +105,25 @@ def test_tangents_come_from_the_uv_set_the_normal_texture_reads(tmp_path):
     assert code == 0 and set(json.loads(text)["uv_sets"].values()) == {1}  # and says which set
     code, text, _ = run("info", str(tmp_path / "bare.glb"), "--json")
     assert json.loads(text)["primitives"][0]["tangent_uv_set"] == 1
+
+
+def test_edges_are_written_with_straight_alpha(renderer):
+    """An antialiased emissive quad: over transparent, an edge texel holds the quad's own colour (PNG's straight
+    alpha), and composited over black as PNG says it equals the render over black."""
+    mesh = plane(1.2, 1.2).with_(material=0)
+    turn = np.eye(4)
+    c, s_ = np.cos(0.5), np.sin(0.5)
+    turn[:2, :2] = [[c, -s_], [s_, c]]  # edges across the pixel grid
+    scene = Scene(instances=[Instance(mesh, turn)],
+                  materials=[Material(base_color=(0, 0, 0, 1), emissive=(0.3, 0.5, 0.6), roughness=1.0)])
+    kw = dict(size=(96, 96), shading="pbr", lights=[], environment=None, tone_mapping="none", samples=4,
+              camera=Camera(eye=(0.0, 0.0, 3.0)))
+    clear = renderer.render(scene, RenderSettings(**kw)).pixels.astype(float)
+    black = renderer.render(scene, RenderSettings(**kw, background=(0.0, 0.0, 0.0))).pixels.astype(float)
+    a = clear[..., 3]
+    inside, edge = a == 255, (a >= 64) & (a < 255)
+    assert inside.sum() > 1000 and edge.sum() > 50
+    colour = clear[inside, :3].mean(axis=0)
+    assert np.abs(clear[edge, :3] - colour).max() <= 3  # 8-bit premultiplied texels, divided by alpha
+    over_black = clear[..., :3] * a[..., None] / 255
+    assert np.abs(over_black - black[..., :3]).max() <= 1.0 and (black[..., 3] == 255).all()

@@ -210,17 +210,21 @@ def test_alpha_modes(renderer, mode):
     mat = Material(roughness=0.7, base_color_texture=TextureRef(0), alpha_mode=mode,
                    base_color=(1.0, 1.0, 1.0, 0.5 if mode == "BLEND" else 1.0))
     res = renderer.render(_quad_scene(mat, [tex]), _front(output="srgb8", background=(0.0, 0.0, 1.0)))
+    alone = renderer.render(_quad_scene(mat, [tex]), _front(output="srgb8"))  # over nothing: straight alpha
     left, right = res.mask[:, 4:20], res.mask[:, 44:60]
-    assert right.all()
+    assert right.all() and (res.pixels[..., 3] == 255).all()  # over a colour: opaque everywhere
     if mode == "OPAQUE":
         assert left.all()
-        assert (res.pixels[:, 4:20, 3] == 255).all()
     elif mode == "MASK":
         assert not left.any()
-        assert (res.pixels[:, 4:20, 2] == 255).all()  # the background shows through
+        assert (res.pixels[:, 4:20, :3] == (0, 0, 255)).all()  # the background shows through
     else:
         assert not left.any()  # alpha 0 x 0.5: nothing
-        assert (res.pixels[:, 44:60, 3] == 128).all() or (res.pixels[:, 44:60, 3] == 127).all()
+        a = alone.pixels[:, 44:60]
+        assert (a[..., 3] == 128).all() or (a[..., 3] == 127).all()
+        # straight alpha: the colour is the surface's own; composited as PNG says, it is the blue render
+        over = a[..., :3] * (a[..., 3:] / 255.0) + np.array([0, 0, 255]) * (1 - a[..., 3:] / 255.0)
+        assert np.abs(over - res.pixels[:, 44:60, :3]).max() <= 1.0
 
 
 def test_blended_surfaces_are_drawn_back_to_front(renderer):
@@ -236,8 +240,11 @@ def test_blended_surfaces_are_drawn_back_to_front(renderer):
         sc = Scene(instances=inst, materials=[red, green])
         out.append(renderer.render(sc, _front(output="srgb8", lights=[], tone_mapping="none")).pixels)
     np.testing.assert_array_equal(out[0], out[1])
-    # green over nothing: 0.5 G; red over that: 0.5 R + 0.5 (0.5 G), blended as sRGB values (as three.js does)
-    assert np.abs(out[0][32, 32, :3].astype(int) - [128, 64, 0]).max() <= 1
+    # green over nothing: 0.5 G, alpha 0.5; red over that: 0.5 R + 0.5 (0.5 G), alpha 0.75, blended as sRGB
+    # values (as three.js does); written with straight alpha, the colour is that over 0.75
+    assert np.abs(out[0][32, 32].astype(int) - [170, 85, 0, 191]).max() <= 1
+    black = renderer.render(sc, _front(output="srgb8", lights=[], tone_mapping="none", background=(0, 0, 0))).pixels
+    assert np.abs(black[32, 32].astype(int) - [128, 64, 0, 255]).max() <= 1  # composited over black
 
 
 def test_texcoord_1_is_used_where_the_material_says(renderer):
@@ -411,6 +418,8 @@ def test_render_names_unsupported_extensions(tmp_path, asset):
     (["--environment", "sky.png"], ["sky.png", ".hdr or .exr"]),
     (["--exposure", "nan"], ["--exposure"]),
     (["--tone-mapping", "filmic"], ["--tone-mapping"]),
+    (["--background", "not-a-colour"], ["--background", "CSS colour"]),
+    (["--samples", "0"], ["--samples"]),
 ])
 def test_render_refuses_bad_lighting_options(tmp_path, argv, words):
     out = tmp_path / "o.png"

@@ -17,7 +17,9 @@ SIZE = (128, 96)
 
 def golden_settings(name: str) -> RenderSettings:
     eye, target = scenes.CAMERAS[name]
-    return RenderSettings(size=SIZE, camera=Camera(eye=eye, target=target), lights=[Light(vector=(-0.6, 0.7, 0.6))])
+    # over black: the RGB of the images is what a viewer shows of the frame on black, edges included
+    return RenderSettings(size=SIZE, camera=Camera(eye=eye, target=target), lights=[Light(vector=(-0.6, 0.7, 0.6))],
+                          background=(0.0, 0.0, 0.0))
 
 
 def main() -> None:

@@ -77,6 +77,20 @@ def parse_light(text: str) -> tuple[str, Any, float | None]:
     return ("directional" if kind == "dir" else "point", xyz, intensity)
 
 
+def parse_background(text: str) -> tuple[float, float, float] | None:
+    """transparent (None), or a CSS colour (a name, #rgb, #rrggbb, rgb(...)) as sRGB in [0, 1]."""
+    if text.strip().lower() == "transparent":
+        return None
+    from PIL import ImageColor
+
+    try:
+        rgb = ImageColor.getrgb(text.strip())
+    except ValueError:
+        raise NormalkitError(f"background: expected transparent or a CSS colour (black, #202020, rgb(32,32,32)), "
+                             f"got {text[:40]!r}", option="background") from None
+    return (rgb[0] / 255.0, rgb[1] / 255.0, rgb[2] / 255.0)
+
+
 def check_shading(text: str) -> None:
     """The lighting model; the normal sources that it used to name moved to ``normals``."""
     if text in NORMALS:
@@ -118,6 +132,9 @@ class RenderOptions(Options):
     frame: str = option("mikktspace", "how the pixel stage rebuilds T, B, N (docs/conventions.md)", choices=FRAMES)
     aov: str | None = option(None, "write this quantity as float32 instead of colour", choices=AOV_CHOICES)
     samples: int = option(4, "MSAA samples (colour only; 1: none)", lo=1, hi=16, metavar="N")
+    background: str = option("transparent", "transparent (PNG, TIFF and TGA keep straight alpha, edges included), or "
+                             "a CSS colour to composite over: black, #202020, rgb(32,32,32)", metavar="COLOR",
+                             validate=parse_background)
 
 
 def _unknown_scene(name: str) -> NormalkitError:
@@ -296,7 +313,7 @@ def render(scene: str, output: PathLike, options: RenderOptions = RenderOptions(
     shading = o.shading or ("pbr" if gltf else "phong")
     settings = RenderSettings(size=size, camera=camera, shading=shading, normals=o.normals, frame=o.frame,
                               aov=o.aov, samples=o.samples, environment=environment, exposure=o.exposure,
-                              tone_mapping=o.tone_mapping)
+                              tone_mapping=o.tone_mapping, background=parse_background(o.background))
     if lights:
         from ..render import Light, default_lights
 

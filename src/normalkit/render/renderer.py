@@ -21,7 +21,16 @@ from ..frame import FRAMES
 from ..mesh import Mesh
 from ..scene import ImageData, Light, Scene
 from .camera import Camera, frame_bounds
-from .draw import LIGHT_AOVS, SAMPLERS, draw_order, features, material_of, uniforms, world_determinant
+from .draw import (
+    LIGHT_AOVS,
+    SAMPLERS,
+    draw_order,
+    features,
+    material_of,
+    over_background,
+    uniforms,
+    world_determinant,
+)
 from .programs import ProgramCache
 
 SHADINGS = ("phong", "pbr")  #: lighting models: the lecture's Blinn-Phong, glTF's metallic-roughness
@@ -60,7 +69,9 @@ class RenderSettings:
     samples: int = 4  #: MSAA samples for colour
     normal_map_y: str = "opengl"  #: the maps' green convention ('directx' flips Y)
     ignore_handedness: bool = False  #: teaching switch: treat every w as +1
-    background: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: sRGB
+    #: None: transparent (colour written with straight alpha, as PNG means it); an sRGB colour: composited over it,
+    #: alpha 1 (what the GPU does over an opaque clear, edges included)
+    background: tuple[float, float, float] | None = None
     anisotropy: float = 1.0  #: texture anisotropy; cheap on GPUs, ~0.5 s a 1080p frame on llvmpipe at 8
 
     def validate(self) -> None:
@@ -325,12 +336,7 @@ class Renderer:
         if s.shading == "pbr" and s.environment is not None and (s.aov is None or s.aov in LIGHT_AOVS):
             env = self._environment(s.environment)
         fbo.use()
-        bg: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0) if s.aov is not None else (*s.background, 0.0)
-        if s.output == "linear" and s.aov is None:
-            from ..shading import srgb_to_linear
-
-            bg = (*(float(c) for c in srgb_to_linear(np.asarray(s.background))), 0.0)
-        fbo.clear(*bg, depth=1.0)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)  # drawn premultiplied over nothing; the background comes after
         self.ctx.enable(moderngl.DEPTH_TEST)
         t0 = time.perf_counter()
         for inst, blend in draw_order(scene, view, s):
@@ -354,10 +360,16 @@ class Renderer:
         t3 = time.perf_counter()
         if floats:
             raw = np.frombuffer(source.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1].copy()
-            result = RenderResult(raw, raw[..., 3] != 0)
+            mask = raw[..., 3] != 0
+            if s.aov is None:  # linear radiance: the background in linear too
+                from ..shading import srgb_to_linear
+
+                bg = None if s.background is None else srgb_to_linear(np.asarray(s.background, np.float32))
+                raw = over_background(raw, bg)
+            result = RenderResult(raw, mask)
         else:
             raw8 = np.frombuffer(source.read(components=4), np.uint8).reshape(h, w, 4)[::-1].copy()
-            result = RenderResult(raw8, raw8[..., 3] > 0)
+            result = RenderResult(over_background(raw8, s.background), raw8[..., 3] > 0)
         self.timings = {"draw": t1 - t0, "finish": t2 - t1, "resolve": t3 - t2, "read": time.perf_counter() - t3}
         return result
 
