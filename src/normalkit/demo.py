@@ -119,8 +119,10 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
     frames = []
     for a in np.linspace(0, 2 * np.pi, 24, endpoint=False):
         lt = [Light(vector=(np.cos(a), 0.5, np.sin(a) + 0.3))]
-        frames.append(_side_by_side(shot(sphere, "rocks-sphere", w=240, h=200, normals="vertex", lights=lt),
-                                    shot(sphere, "rocks-sphere", w=240, h=200, lights=lt))[..., :3])
+        black = (0.0, 0.0, 0.0)  # a GIF has no partial alpha: the edges composited over black
+        frames.append(_side_by_side(shot(sphere, "rocks-sphere", w=240, h=200, normals="vertex", lights=lt,
+                                         background=black),
+                                    shot(sphere, "rocks-sphere", w=240, h=200, lights=lt, background=black))[..., :3])
     _save_gif(out_dir / "sphere_moving_light.gif", frames)
     figures.append(("Per-pixel normals", "sphere_moving_light.gif", "A light circles the sphere: only the "
                     "normal-mapped rocks (right) answer it with moving highlights and shadows."))
