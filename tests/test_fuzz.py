@@ -306,3 +306,57 @@ def test_a_damaged_file_is_one_line_on_the_terminal(tmp_path):
             bad.append(f"{path.name}: read, but printed: {err.strip()}")
     assert not bad, "\n".join(bad)
     assert refused >= len(procs) // 2  # most of this damage is fatal: the test is not passing on reads alone
+
+
+# ---------------------------------------------------------------- the batch surfaces (issue 22)
+_TEXT = st.text(alphabet=st.characters(codec="utf-8"), max_size=40)
+_VALUE = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | _TEXT,
+                       lambda inner: st.lists(inner, max_size=3) | st.dictionaries(_TEXT, inner, max_size=3),
+                       max_leaves=8)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(_TEXT, st.from_regex(r"(tcp|tls|ucx|http)?(://)?[a-z0-9.\[\]:]{0,20}(:[0-9]{0,6})?",
+                                        fullmatch=True)))
+def test_any_scheduler_address_is_taken_or_refused_in_one_line(text):
+    from normalkit.batch.options import scheduler_address
+    from normalkit.errors import NormalkitError
+
+    try:
+        out = scheduler_address(text)
+    except NormalkitError as exc:
+        assert "\n" not in str(exc) and exc.option == "scheduler"
+        return
+    assert out.split("://")[0] in ("tcp", "tls") and out.rsplit(":", 1)[1].isdigit()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.one_of(_VALUE.map(json.dumps), _TEXT), max_size=8))
+def test_any_ledger_lines_are_records_or_counted(tmp_path_factory, lines):
+    from normalkit.batch.ledger import Ledger
+
+    p = tmp_path_factory.mktemp("ledger") / "l.jsonl"
+    p.write_text("\n".join(ln.replace("\n", " ") for ln in lines) + "\n", encoding="utf-8", errors="replace")
+    ledger = Ledger(p)
+    kept = [ln for ln in p.read_text(encoding="utf-8", errors="replace").splitlines() if ln.strip()]
+    assert ledger.skipped <= len(kept) and len(ledger.records) <= len(kept) - ledger.skipped  # each line one or
+    # the other (a key seen twice is one record)
+    for rec in ledger.records.values():
+        assert isinstance(rec["key"], str) and isinstance(rec.get("inputs", {}), dict)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.dictionaries(st.sampled_from(["command", "input", "output", "strength", "high", "low", "size",
+                                          "scene", "kernel", "bits", "min-z", "force"]) | _TEXT,
+                        _VALUE, max_size=6))
+def test_any_manifest_row_is_a_job_or_one_line(row):
+    from normalkit.batch.manifest import job_from_row
+    from normalkit.errors import NormalkitError
+
+    try:
+        job = job_from_row(2, row, where="m.jsonl")
+    except NormalkitError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("m.jsonl: row 2")
+        return
+    json.dumps(job.option_values)  # what the ledger and the worker get is JSON
+    assert job.command in ("generate", "convert", "check", "blend", "height", "encode", "tangents", "bake", "render")

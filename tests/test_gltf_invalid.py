@@ -102,6 +102,22 @@ CASES = [
                                                       {"KHR_texture_transform": {"texCoord": 2}}), "TEXCOORD_2"),
     ("TYPE_MISMATCH KHR_texture_transform", (("materials", 0, "normalTexture", "extensions"),
                                              {"KHR_texture_transform": [1, 2]}), "KHR_texture_transform"),
+    # a file that requires what normalkit cannot read (a Draco-compressed one renders as garbage otherwise)
+    ("UNSUPPORTED_EXTENSION required Draco", (("extensionsRequired",), ["KHR_draco_mesh_compression"]),
+     "extensionsRequired: KHR_draco_mesh_compression"),
+    ("UNSUPPORTED_EXTENSION required meshopt", (("extensionsRequired",), ["EXT_meshopt_compression"]),
+     "EXT_meshopt_compression"),
+    # every bounded field by one rule: the spec's range, as the validator reports it
+    ("VALUE_NOT_IN_RANGE baseColorFactor", (("materials", 0, "pbrMetallicRoughness"),
+                                            {"baseColorFactor": [5, 5, 5, 1]}), "baseColorFactor"),
+    ("VALUE_NOT_IN_RANGE baseColorFactor negative", (("materials", 0, "pbrMetallicRoughness"),
+                                                     {"baseColorFactor": [0.5, -0.1, 0.5, 1]}), "baseColorFactor"),
+    ("VALUE_NOT_IN_RANGE emissiveFactor huge", (("materials", 0, "emissiveFactor"), [1e308, 0, 0]),
+     "emissiveFactor"),
+    ("VALUE_NOT_IN_RANGE emissiveFactor negative", (("materials", 0, "emissiveFactor"), [-2, 0, 0]),
+     "emissiveFactor"),
+    ("VALUE_NOT_IN_RANGE light color", (("extensions", "KHR_lights_punctual", "lights", 0, "color"), [1, -1, 1]),
+     "lights[0].color"),
 ]
 
 

@@ -61,6 +61,13 @@ def run(out_dir: Path) -> dict[str, str]:
         h = height_from_image(a, **hopts) if hopts else a
         n = normals_from_height(h, **nopts)
         hashes[name] = hashlib.sha256(np.ascontiguousarray(n).tobytes()).hexdigest()
+    # block compression (the encoder's own code, and the 8-bit texels it starts from)
+    from normalkit.maps.compress import compress
+
+    n = normals_from_height(data["grey8"], strength=8.0)
+    for fmt in ("bc5", "bc7", "rgba8"):
+        levels, _ = compress(n, fmt, mips=True, measure="none", y="directx" if fmt == "rgba8" else "opengl")
+        hashes[f"encode-{fmt}"] = hashlib.sha256(b"".join(lv.data for lv in levels)).hexdigest()
     # whole files through the CLI, as a user gets them
     src = write_image(out_dir / "in.png", data["rgb8"], overwrite=True)
     for suffix, extra in ((".png", []), (".png", ["--bits", "16"]), (".exr", []), (".npy", [])):

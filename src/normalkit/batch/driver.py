@@ -116,8 +116,21 @@ class _Progress:
             self.bar.close()
 
 
+def _check_ledger(ledger: Ledger, jobs: Sequence[Job], manifest: str | None) -> None:
+    """The ledger may not be an input, an output or the manifest (it would be appended to)."""
+    mine = os.path.realpath(ledger.path)
+    others = {os.path.realpath(local(p)): what for j in jobs for p, what in
+              [*((f, "an input") for f in j.files), (j.output, "an output")] if not is_url(p)}
+    if manifest is not None:
+        others[os.path.realpath(manifest)] = "the manifest"
+    if mine in others:
+        raise NormalkitError(f"--ledger {ledger.path}: is {others[mine]} of this batch; name another file",
+                             option="ledger")
+
+
 def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, resume: bool = False,
-             force: bool = False, retries: int = 0, stderr: IO[str] | None = None, rows: bool = True) -> int:
+             force: bool = False, retries: int = 0, stderr: IO[str] | None = None, rows: bool = True,
+             manifest: str | None = None) -> int:
     """Run ``jobs`` on ``executor`` (or on what calling it returns, made only when a job is left to do: a
     resume with nothing left starts no cluster); returns the exit status (0, PARTIAL or INTERNAL).
 
@@ -125,6 +138,11 @@ def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, res
     the ledger and its inputs are unchanged, and then it is skipped). Failures are listed in job order, by
     manifest row when ``rows``."""
     err = stderr or sys.stderr
+    if ledger is not None:
+        _check_ledger(ledger, jobs, manifest)
+        if ledger.skipped:
+            print(f"note: ledger {ledger.path}: {ledger.skipped} line(s) that are not records were skipped",
+                  file=err)
     todo = [j for j in jobs if not (resume and ledger is not None and ledger.is_done(j))]
     skipped = len(jobs) - len(todo)
     # an output the ledger knows was written by this batch before (with --resume it may be redone)
@@ -140,7 +158,13 @@ def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, res
             ledger.close()
         return 0
     if callable(executor) and not hasattr(executor, "results"):
-        executor = executor()
+        executor = executor()  # a scheduler that is not there stops the batch here: nothing made yet
+    if ledger is not None:
+        try:
+            ledger.open()  # before the work: a ledger that cannot be written stops here
+        except BaseException:
+            executor.close(cancel=True)
+            raise
     for j in todo:
         if not is_url(j.output):
             Path(local(j.output)).parent.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,7 @@ import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
 
+from ..errors import NormalkitError
 from .jobs import Job, Result, run_group
 
 
@@ -109,12 +110,52 @@ class DaskExecutor:
             self.cluster.close()
 
 
+#: the whole connection to a scheduler, handshake included, in seconds (Dask's own timeout covers the TCP connect)
+CONNECT_SECONDS = 15.0
+
+
+def _client(Client, address: str):  # noqa: N803 - the class
+    """A Client of the scheduler at ``address``, or one line saying there is none: the connection runs on a thread
+    with a deadline (a port that accepts and never answers would hold Dask's handshake for minutes), and what a
+    server that is not a scheduler makes Dask raise (an HTTP server's reply read as a frame of exabytes) is
+    reported as that."""
+    import threading
+
+    box: dict = {}
+
+    def run() -> None:
+        try:
+            box["client"] = Client(address, timeout="10s")
+        except BaseException as exc:  # noqa: BLE001 - reported below, on the caller's thread
+            box["error"] = exc
+
+    t = threading.Thread(target=run, name="normalkit-dask-connect", daemon=True)
+    t.start()
+    t.join(CONNECT_SECONDS)
+    if t.is_alive():
+        raise NormalkitError(f"no Dask scheduler at {address} (no answer in {CONNECT_SECONDS:g} s)",
+                             option="scheduler")
+    exc = box.get("error")
+    if exc is None:
+        return box["client"]
+    if isinstance(exc, MemoryError):
+        why = "the server there does not speak Dask's protocol"
+    elif isinstance(exc, (OSError, TimeoutError, ValueError)):
+        why = str(exc).splitlines()[0][:200] or type(exc).__name__
+    else:
+        why = f"{type(exc).__name__}: {str(exc)[:200]}"
+    raise NormalkitError(f"no Dask scheduler at {address} ({why})", option="scheduler")
+
+
 def connect(*, scheduler: str | None = None, workers: int | None = None):
     """The executor the options ask for: ``scheduler`` (or $DASK_SCHEDULER_ADDRESS) an existing cluster,
     ``workers`` a LocalCluster of that many processes, neither processes on this machine as before."""
-    from ..errors import NormalkitError
 
-    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    from .options import scheduler_address
+
+    address = scheduler
+    if address is None and "DASK_SCHEDULER_ADDRESS" in os.environ:
+        address = scheduler_address(os.environ["DASK_SCHEDULER_ADDRESS"], what="DASK_SCHEDULER_ADDRESS")
     if address is None and workers is None:
         return LocalExecutor()
     try:
@@ -122,11 +163,7 @@ def connect(*, scheduler: str | None = None, workers: int | None = None):
     except ImportError:
         raise NormalkitError("--scheduler/--workers need Dask: pip install 'normalkit[cluster]'") from None
     if address is not None:
-        try:
-            client = Client(address, timeout="10s")
-        except OSError as exc:
-            raise NormalkitError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
-        return DaskExecutor(client, owns_client=True)
+        return DaskExecutor(_client(Client, scheduler_address(address)), owns_client=True)
     assert workers is not None
     # the dashboard (when bokeh is installed) and the scheduler's HTTP endpoints on a free port, never 8787's
     # Dask's own log lines (nanny restarts, "unmanaged memory" and port warnings) stay out of the terminal:

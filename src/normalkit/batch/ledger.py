@@ -36,20 +36,57 @@ def fingerprint(path: str) -> list:
         return []
 
 
+def valid_record(rec: object) -> bool:
+    """A ledger line as :meth:`Ledger.record` writes it: the fields resuming reads, of the types it reads."""
+    if not isinstance(rec, dict) or not isinstance(rec.get("key"), str) or not isinstance(rec.get("status"), str):
+        return False
+    inputs = rec.get("inputs", {})
+    if not isinstance(inputs, dict):
+        return False
+    return all(isinstance(k, str) and isinstance(v, dict) and isinstance(v.get("sha256", ""), str)
+               and isinstance(v.get("fingerprint", []), list) for k, v in inputs.items())
+
+
 class Ledger:
+    """The records of a ledger file; lines that are not records (a torn last line, another program's text) are
+    skipped and counted in ``skipped``."""
+
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         self.records: dict[str, dict] = {}
+        self.skipped = 0
+        if self.path.is_dir():
+            from ..errors import NormalkitError
+
+            raise NormalkitError(f"--ledger {self.path}: is a folder; name a file", option="ledger")
         if self.path.exists():
-            for line in self.path.read_text(encoding="utf-8", errors="replace").splitlines():
-                try:
-                    rec = json.loads(line)
-                except json.JSONDecodeError:  # a line torn by a stop in the middle of writing it
-                    continue
-                if isinstance(rec, dict) and "key" in rec:
-                    self.records[rec["key"]] = rec
+            with open(self.path, encoding="utf-8", errors="replace") as fh:
+                for line in fh:
+                    if not line.strip():
+                        continue
+                    try:
+                        rec = json.loads(line)
+                    except (json.JSONDecodeError, RecursionError):  # a line torn by a stop while it was written
+                        rec = None
+                    if valid_record(rec):
+                        self.records[rec["key"]] = rec
+                    else:
+                        self.skipped += 1
         self._fh: IO[str] | None = None
         self._synced = 0.0
+
+    def open(self) -> None:
+        """Open for appending now, before any work: a ledger that cannot be written refuses the batch."""
+        from ..errors import NormalkitError
+
+        if self._fh is not None:
+            return
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open for the batch
+        except OSError as exc:
+            raise NormalkitError(f"--ledger {self.path}: cannot be written ({exc.strerror or exc})",
+                                 option="ledger", file=str(self.path)) from None
 
     def is_done(self, job: Job) -> bool:
         """Finished before with the same command, options and output, and inputs of the same content."""
@@ -68,9 +105,8 @@ class Ledger:
         return True
 
     def record(self, job: Job, result: Result) -> None:
-        if self._fh is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open for the batch
+        self.open()
+        assert self._fh is not None
         rec = {"key": job.key, "row": job.row, "command": job.command, "options": job.option_values,
                "inputs": {f: {"sha256": result.input_sha256.get(f, ""), "fingerprint": fingerprint(f)}
                           for f in job.files},

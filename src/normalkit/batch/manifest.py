@@ -21,6 +21,29 @@ def batch_operations() -> dict[str, Any]:
     return {name: op for name, op in OPERATIONS.items() if op.batch}
 
 
+def check_path(text: str, what: str, here: str) -> str:
+    """A path or URL of a manifest row: printable, and a URL's filesystem one that fsspec has a driver for."""
+    if not text.isprintable():
+        raise NormalkitError(f"{here}: {what}: holds a control character (a NUL byte?)", option=what)
+    if len(text) > 4096:
+        raise NormalkitError(f"{here}: {what}: a path of {len(text)} characters", option=what)
+    from .storage import is_url
+
+    if is_url(text):
+        scheme = text.split("://", 1)[0]
+        try:
+            import fsspec
+
+            fsspec.get_filesystem_class(scheme)
+        except ImportError as exc:
+            raise NormalkitError(f"{here}: {what} {text[:80]}: the {scheme}:// filesystem needs a package that is "
+                                 f"not installed ({str(exc).splitlines()[0][:120]})", option=what) from None
+        except ValueError:
+            raise NormalkitError(f"{here}: {what} {text[:80]}: no filesystem knows the {scheme!r} scheme",
+                                 option=what) from None
+    return text
+
+
 def job_from_row(row_no: int, row: Mapping[str, Any], *, where: str) -> Job:
     """A Job from one manifest row: ``command``, its input columns (the operation's roles), ``output``, and
     option columns by name, checked by the options' declarations."""
@@ -37,6 +60,10 @@ def job_from_row(row_no: int, row: Mapping[str, Any], *, where: str) -> Job:
     output = str(row.pop("output", "")).strip()
     if not output:
         raise NormalkitError(f"{here}: no output", option="output")
+    check_path(output, "output", here)
+    if output.endswith(("/", os.sep)) or os.path.isdir(output):
+        raise NormalkitError(f"{here}: output {output[:80]}: is a folder; a manifest row writes one file "
+                             "(a folder batch: normalkit generate 'in/*.png' -o out/)", option="output")
     named = {r: row.pop(r, "") for r in op.inputs}
     for other in {r for o in ops.values() for r in o.inputs} - set(op.inputs):
         if str(row.get(other, "")).strip():
@@ -46,7 +73,7 @@ def job_from_row(row_no: int, row: Mapping[str, Any], *, where: str) -> Job:
     for role, value in named.items():
         paths = value if isinstance(value, list) else [p for p in str(value).split(";") if p.strip()] \
             if role in op.many else [str(value)] if str(value).strip() else []
-        paths = [str(p).strip() for p in paths]
+        paths = [check_path(str(p).strip(), role, here) for p in paths]
         if not paths and role not in op.optional:
             raise NormalkitError(f"{here}: no {role}" + (" (paths separated by ;)" if role in op.many else ""),
                                  option=role)
@@ -61,7 +88,7 @@ def read_manifest(path: str | os.PathLike) -> list[Job]:
     p = Path(path)
     if not p.is_file():
         raise NormalkitError(f"{p}: no such file")
-    text = p.read_text(encoding="utf-8", errors="replace")
+    text = p.read_text(encoding="utf-8-sig", errors="replace")  # a BOM (as Excel writes CSV) is no column
     rows: list[tuple[int, dict]] = []
     if p.suffix.lower() in (".jsonl", ".ndjson", ".json"):
         for no, line in enumerate(text.splitlines(), 1):
@@ -78,20 +105,27 @@ def read_manifest(path: str | os.PathLike) -> list[Job]:
         reader = csv.DictReader(io.StringIO(text))
         if not reader.fieldnames or "command" not in [f.strip() for f in reader.fieldnames]:
             raise NormalkitError(f"{p}: the first line must name the columns, among them 'command'")
-        for no, row in enumerate(reader, 2):
-            if None in row:
-                raise NormalkitError(f"{p}: row {no}: more values than columns")
-            rows.append((no, row))
+        no = 1
+        try:
+            for no, row in enumerate(reader, 2):
+                if None in row:
+                    raise NormalkitError(f"{p}: row {no}: more values than columns")
+                rows.append((no, row))
+        except csv.Error as exc:  # a cell over the csv module's field limit, a NUL byte in older Pythons ...
+            raise NormalkitError(f"{p}: row {no + 1}: {exc}") from None
     else:
         raise NormalkitError(f"{p}: expected a .csv or .jsonl manifest")
     if not rows:
         raise NormalkitError(f"{p}: holds no jobs")
     jobs = [job_from_row(no, row, where=str(p)) for no, row in rows]
     seen: dict[str, int] = {}
-    for j in jobs:
-        if j.output in seen:
-            raise NormalkitError(f"{p}: row {j.row}: output {j.output} is also written by row {seen[j.output]}")
-        seen[j.output] = j.row
+    for j in jobs:  # the same file by another spelling (X/./a.png, sub/../a.png) is the same output
+        from .storage import is_url, local
+
+        same = j.output if is_url(j.output) else os.path.realpath(local(j.output))
+        if same in seen:
+            raise NormalkitError(f"{p}: row {j.row}: output {j.output} is also written by row {seen[same]}")
+        seen[same] = j.row
     return jobs
 
 

@@ -46,7 +46,7 @@ def cmd_batch(args, out: IO[str], err: IO[str]) -> int:
     jobs = read_manifest(args.jobs)  # every row checked: a bad one refuses the whole batch, naming it
     ledger = Ledger(batch.ledger or default_ledger(jobs, args.jobs))
     return run_jobs(jobs, executor=_executor(batch), ledger=ledger, resume=batch.resume, force=args.force,
-                    retries=batch.retries, stderr=err)
+                    retries=batch.retries, stderr=err, manifest=args.jobs)
 
 
 def _manifest_help() -> str:

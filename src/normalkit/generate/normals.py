@@ -184,8 +184,8 @@ def _weights(scales: str | tuple[float, ...] | list[float] | None) -> tuple[floa
         w = DETAIL_PRESETS[scales]
     else:
         w = tuple(float(v) for v in scales)
-    if not w or any(v < 0 or not np.isfinite(v) for v in w) or sum(w) <= 0:
-        raise NormalkitError(f"scales: expected non-negative weights with a positive sum, got {scales!r}")
+    if not w or any(v < 0 or not np.isfinite(v) for v in w) or not 0 < sum(w) < np.inf:
+        raise NormalkitError(f"scales: expected non-negative weights with a positive, finite sum, got {scales!r}")
     if len(w) > MAX_BANDS:
         raise NormalkitError(f"scales: at most {MAX_BANDS} bands (sigma up to {band_sigma(MAX_BANDS - 1):g} texels), "
                              f"got {len(w)}")

@@ -396,7 +396,10 @@ def read_normal_map(
         if directx:
             n[..., 1] *= -1.0
     else:  # integer texels: flipped where they are integers (max - g), the exact inverse of the writer
-        n = decode(flip_stored_green(a) if directx else a, normalize=normalize)
+        try:
+            n = decode(flip_stored_green(a) if directx else a, normalize=normalize)
+        except NormalkitError as exc:  # "texels: expected uint8, uint16 or float": which file's
+            raise _fail(img.path, str(exc)) from None
     return n, declared
 
 

@@ -110,7 +110,11 @@ def read_ktx2(path: str | os.PathLike, *, max_pixels: int) -> tuple[str, list[En
     if count > 16 or 80 + count * 24 > len(blob):
         raise NormalkitError(f"{p}: {count} mip levels do not fit the file")
     fmt = FROM_VK[vk]
-    _, _, kvd_off, kvd_len = struct.unpack_from("<4I", blob, 48)
+    dfd_off, dfd_len, kvd_off, kvd_len = struct.unpack_from("<4I", blob, 48)
+    for name, off, length in (("dfdByteOffset/dfdByteLength", dfd_off, dfd_len),
+                              ("kvdByteOffset/kvdByteLength", kvd_off, kvd_len)):
+        if length and (off < 80 + count * 24 or off + length > len(blob)):
+            raise NormalkitError(f"{p}: {name} {off}/{length} lie outside the file ({len(blob)} bytes)")
     levels = []
     for i in range(count):
         off, length, _ = struct.unpack_from("<3Q", blob, 80 + 24 * i)
@@ -119,9 +123,11 @@ def read_ktx2(path: str | os.PathLike, *, max_pixels: int) -> tuple[str, list[En
             raise NormalkitError(f"{p}: level {i} ({lw}x{lh}) has {length} bytes at {off}; the file has {len(blob)}")
         levels.append(EncodedLevel(lw, lh, blob[off:off + length]))
     pairs: dict[str, str] = {}
-    pos, stop = kvd_off, min(kvd_off + kvd_len, len(blob))
+    pos, stop = kvd_off, kvd_off + kvd_len
     while pos + 4 <= stop:
         (n,) = struct.unpack_from("<I", blob, pos)
+        if pos + 4 + n > stop:
+            raise NormalkitError(f"{p}: key/value entry at {pos} ({n} bytes) runs past the key/value data")
         kv = blob[pos + 4:pos + 4 + n]
         if b"\0" in kv:
             key, value = kv.split(b"\0", 1)

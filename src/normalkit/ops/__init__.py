@@ -54,7 +54,25 @@ class Operation:
         roles = {r: inputs[r] for r in self.inputs if inputs.get(r) not in (None, "", [], ())}
         if self.output is not None:
             kwargs["output"] = output
-        return self.function(**roles, options=options or self.options(), **kwargs)
+        try:
+            return self.function(**roles, options=options or self.options(), **kwargs)
+        except MemoryError:
+            raise NormalkitError(f"{_described(roles)}: out of memory working on it (lower NORMALKIT_MAX_PIXELS to "
+                                 "refuse such inputs up front)") from None
+
+
+def _described(roles: Mapping[str, Any]) -> str:
+    """The inputs, each with its size on disk: what an out-of-memory message names."""
+    import os
+
+    out = []
+    for value in roles.values():
+        for p in value if isinstance(value, (list, tuple)) else [value]:
+            try:
+                out.append(f"{p} ({os.path.getsize(p) / 1e6:.1f} MB)")
+            except (OSError, TypeError):
+                out.append(str(p))
+    return ", ".join(out[:3]) + (" ..." if len(out) > 3 else "")
 
 
 _FUNCTIONS = {"generate": "maps:generate", "convert": "maps:convert", "check": "maps:check",

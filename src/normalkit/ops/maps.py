@@ -8,6 +8,7 @@ schema) stays cheap.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -332,6 +333,7 @@ def mips(input: PathLike, output: PathLike, options: MipsOptions = MipsOptions()
     if folder.is_dir():
         for path, _, _ in files:
             check_writable(path, overwrite=overwrite)
+    made = [p for p in (folder, *folder.parents) if not p.exists()]  # the folders this makes, deepest first
     folder.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     try:
@@ -340,9 +342,12 @@ def mips(input: PathLike, output: PathLike, options: MipsOptions = MipsOptions()
                 written.append(Path(write_normal_map(path, n, bits=options.bits, y=y, overwrite=overwrite)))
             else:
                 written.append(Path(write_image(path, v, overwrite=overwrite)))
-    except BaseException:  # all levels or none
+    except BaseException:  # all levels or none, and no folder of ours left empty (a full disk, a signal)
         for p in written:
             p.unlink(missing_ok=True)
+        for d in made:
+            with contextlib.suppress(OSError):
+                d.rmdir()
         raise
     return Result(outputs=written, summary=f"wrote {len(levels)} levels to {folder}")
 

@@ -13,7 +13,14 @@ import math
 from pathlib import Path
 
 from ...errors import NormalkitError
-from .constants import COMPONENT_SIZE, COMPONENT_TYPES, INDEX_TYPES, MAX_ZERO_BYTES, TYPE_COMPONENTS
+from .constants import (
+    COMPONENT_SIZE,
+    COMPONENT_TYPES,
+    INDEX_TYPES,
+    MAX_ZERO_BYTES,
+    SUPPORTED_EXTENSIONS,
+    TYPE_COMPONENTS,
+)
 
 
 class _Check:
@@ -45,13 +52,18 @@ class _Check:
             span = f"{lo:g} to {hi:g}" if math.isfinite(hi) else f">= {lo:g}"
             raise self.fail(where, f"expected a number {span}, got {value!r}")
 
-    def numbers(self, where: str, values, count: int) -> None:
+    def numbers(self, where: str, values, count: int, lo: float = -math.inf, hi: float = math.inf) -> None:
+        """An optional list of ``count`` finite numbers, each in [lo, hi] (the spec's range, as the Khronos
+        validator reports it: one rule for every bounded field)."""
         if values is None:
             return
         ok = isinstance(values, (list, tuple)) and len(values) == count and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
         if not ok:
             raise self.fail(where, f"expected {count} finite numbers")
+        if any(not lo <= v <= hi for v in values):
+            raise self.fail(where, f"expected {count} numbers from {lo:g} to {hi:g}, got "
+                                   f"{[round(float(v), 6) for v in values]}")
 
 
 def _kinds(c: _Check, doc) -> None:
@@ -96,6 +108,13 @@ def check_document(doc, path: Path) -> None:
     """Raise :class:`NormalkitError` naming the first problem of ``doc`` (a pygltflib.GLTF2), if any."""
     c = _Check(doc, path)
     _kinds(c, doc)
+    required = doc.extensionsRequired or []
+    if not isinstance(required, list) or not all(isinstance(e, str) for e in required):
+        raise c.fail("extensionsRequired", "expected a list of names")
+    missing = [e for e in required if e not in SUPPORTED_EXTENSIONS]
+    if missing:
+        raise c.fail("extensionsRequired", f"{', '.join(m[:60] for m in missing[:3])} cannot be read without support "
+                                           f"normalkit does not have (it reads {', '.join(SUPPORTED_EXTENSIONS)})")
     for i, b in enumerate(doc.buffers or []):
         c.whole(f"buffers[{i}].byteLength", b.byteLength, lo=1, required=True)
     for i, v in enumerate(doc.bufferViews or []):
@@ -148,10 +167,10 @@ def check_document(doc, path: Path) -> None:
         pbr = m.pbrMetallicRoughness
         w = f"materials[{i}]"
         if pbr is not None:
-            c.numbers(f"{w}.pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor, 4)
+            c.numbers(f"{w}.pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor, 4, 0, 1)
             c.factor(f"{w}.pbrMetallicRoughness.metallicFactor", pbr.metallicFactor, 0, 1)
             c.factor(f"{w}.pbrMetallicRoughness.roughnessFactor", pbr.roughnessFactor, 0, 1)
-        c.numbers(f"{w}.emissiveFactor", m.emissiveFactor, 3)
+        c.numbers(f"{w}.emissiveFactor", m.emissiveFactor, 3, 0, 1)
         c.factor(f"{w}.alphaCutoff", m.alphaCutoff)
         if m.alphaMode is not None and m.alphaMode not in ("OPAQUE", "MASK", "BLEND"):
             raise c.fail(f"{w}.alphaMode", f"expected OPAQUE, MASK or BLEND, got {m.alphaMode!r}")
@@ -308,7 +327,7 @@ def _lights(c: _Check, doc) -> None:
             raise c.fail(w, "expected an object")
         if d.get("type") not in ("directional", "point", "spot"):
             raise c.fail(f"{w}.type", f"expected directional, point or spot, got {d.get('type')!r}")
-        c.numbers(f"{w}.color", d.get("color"), 3)
+        c.numbers(f"{w}.color", d.get("color"), 3, 0, 1)
         c.factor(f"{w}.intensity", d.get("intensity"))
         if d.get("range") is not None:
             c.factor(f"{w}.range", d["range"], 1e-30)

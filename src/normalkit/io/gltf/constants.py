@@ -15,3 +15,8 @@ INDEX_TYPES = {5121, 5123, 5125}
 MAX_ZERO_BYTES = 1 << 28
 #: a material's texture references: the glTF slot name of each, as TextureRef.slot keeps it
 SLOTS = ("baseColorTexture", "metallicRoughnessTexture", "normalTexture", "occlusionTexture", "emissiveTexture")
+#: Material extensions drawn as the specification says; any other one a material uses is named as unsupported.
+SUPPORTED_MATERIAL_EXTENSIONS = ("KHR_materials_emissive_strength",)
+#: Document-level extensions normalkit reads (textures' KHR_texture_transform included); a file that *requires*
+#: another one (extensionsRequired: Draco, meshopt, basisu ...) is refused, since it cannot be read right.
+SUPPORTED_EXTENSIONS = ("KHR_lights_punctual", "KHR_texture_transform", "KHR_materials_emissive_strength")

@@ -12,11 +12,11 @@ from numpy.typing import NDArray
 from ...errors import NormalkitError
 from ...scene import Light, Scene, TextureRef
 from .check import optional
+from .constants import SUPPORTED_EXTENSIONS, SUPPORTED_MATERIAL_EXTENSIONS
 
-#: Material extensions drawn as the specification says; any other one a material uses is named as unsupported.
-SUPPORTED_MATERIAL_EXTENSIONS = ("KHR_materials_emissive_strength",)
-#: Document-level extensions normalkit reads (textures' KHR_texture_transform included).
-SUPPORTED_EXTENSIONS = ("KHR_lights_punctual", "KHR_texture_transform", "KHR_materials_emissive_strength")
+__all__ = ["SUPPORTED_EXTENSIONS", "SUPPORTED_MATERIAL_EXTENSIONS", "light_def", "light_matrix", "read_light",
+           "read_texture_transform", "texture_transform_def", "transformed", "unsupported_features"]
+
 
 
 
