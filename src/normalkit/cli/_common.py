@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import math
 import os
 import re
 from typing import IO, Any
@@ -112,19 +111,11 @@ def show(result: Any, out: IO[str], err: IO[str], *, as_json: bool = False) -> i
 
 
 # ---------------------------------------------------------------- JSON
-def _finite(obj):
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
 def dump_json(obj, out: IO[str]) -> None:
     """One JSON object on one line; NaN and infinities (not JSON) become null."""
-    print(json.dumps(_finite(obj), allow_nan=False), file=out)
+    from ..ops._result import finite
+
+    print(json.dumps(finite(obj), allow_nan=False), file=out)
 
 
 # ---------------------------------------------------------------- first run: numba compiles

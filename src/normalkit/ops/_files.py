@@ -45,3 +45,20 @@ def naming(name: str) -> Iterator[None]:
         if wrapped is exc:
             raise
         raise wrapped from None
+
+
+def write_report(report: str | os.PathLike, summary: dict, beside: Path, *, overwrite: bool, indent: int = 1) -> Path:
+    """The operation's JSON report, written atomically; if it cannot be, the file it reports on (``beside``) is
+    removed too: the output and its report, or neither."""
+    import json
+
+    from ..io._atomic import atomic_path
+    from ._result import finite
+
+    try:
+        with atomic_path(report, overwrite=overwrite) as tmp:
+            tmp.write_text(json.dumps(finite(summary), indent=indent))
+    except BaseException:
+        beside.unlink(missing_ok=True)
+        raise
+    return Path(report)

@@ -25,3 +25,16 @@ class Result:
     #: set when the operation ran but its result counts as a failure (``check --strict`` of an invalid map):
     #: the sentence that says why; the CLI exits 1 and a batch records the job as failed
     failed: str = ""
+
+
+def finite(obj: Any) -> Any:
+    """``obj`` with NaN and infinities (not JSON) as None, through dicts, lists and tuples."""
+    import math
+
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    return obj

@@ -17,8 +17,8 @@ from typing import Any
 from ..errors import NormalkitError
 from ..generate.options import DEFAULTS, GREEN, GenerateOptions
 from ..options import Options, option
-from ._files import check_output, naming
-from ._result import Result
+from ._files import check_output, naming, write_report
+from ._result import Result, finite
 
 PathLike = str | os.PathLike
 BLEND_METHODS = ("rnm", "udn", "whiteout", "linear")
@@ -228,7 +228,7 @@ def check(input: PathLike, output: PathLike | None = None,  # noqa: A002
         from ..io._atomic import atomic_path
 
         with atomic_path(dst, overwrite=overwrite) as tmp:
-            tmp.write_text(json.dumps(_finite(report)) + "\n")
+            tmp.write_text(json.dumps(finite(report)) + "\n")
         outputs.append(dst)
     result = Result(outputs=outputs, report=report, data=found,
                     summary=f"{input}: " + ("valid" if report.get("valid") else "not valid"))
@@ -245,19 +245,6 @@ def _invalid(report: dict) -> str:
     if unit and (unit.get("min", 1) < 0.97 or unit.get("max", 1) > 1.03):
         why.append(f"lengths {unit.get('min', 0):.3f}..{unit.get('max', 0):.3f} (not unit within 3 %)")
     return f"{report['file']}: not a valid normal map" + (f" ({'; '.join(why)})" if why else "")
-
-
-def _finite(obj: Any) -> Any:
-    """NaN and infinities (not JSON) as null."""
-    import math
-
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def blend(base: PathLike, detail: PathLike, output: PathLike, options: BlendOptions = BlendOptions(), *,  # noqa: B008
@@ -356,7 +343,6 @@ def encode(input: PathLike, output: PathLike, options: EncodeOptions = EncodeOpt
            report: PathLike | None = None, measure: bool = False, overwrite: bool = False) -> Result:
     """Block-compress a normal map into DDS or KTX2, with the angular error each level costs (every level's
     when ``report`` (a .json file) is given or ``measure``)."""
-    import json
     import time
 
     from ..io import COMPRESSED_SUFFIXES, read_normal_map
@@ -378,15 +364,7 @@ def encode(input: PathLike, output: PathLike, options: EncodeOptions = EncodeOpt
                "seconds": round(time.perf_counter() - t, 3)}
     outputs = [dst]
     if report is not None:
-        from ..io._atomic import atomic_path
-
-        try:
-            with atomic_path(report, overwrite=overwrite) as tmp:
-                tmp.write_text(json.dumps(summary, indent=1))
-        except BaseException:  # the file and its report, or neither
-            dst.unlink(missing_ok=True)
-            raise
-        outputs.append(Path(report))
+        outputs.append(write_report(report, summary, dst, overwrite=overwrite, indent=1))
     top = levels[0]
     line = (f"wrote {dst}: {o.format}, {len(levels)} level(s), {summary['bytes']} bytes, green {o.y}; level 0 "
             f"{top.width}x{top.height}: mean {top.mean_deg:.3f} deg, p99 {top.p99_deg:.3f}, max {top.max_deg:.2f} "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass
@@ -12,7 +11,7 @@ from typing import IO, Any
 from ..errors import NormalkitError
 from ..generate.options import GREEN
 from ..options import Options, option
-from ._files import check_output, naming
+from ._files import check_output, naming, write_report
 from ._result import Result
 
 PathLike = str | os.PathLike
@@ -188,7 +187,6 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     (a failure leaves nothing). ``report`` (a .json file) receives the report; ``progress`` a progress bar."""
     from ..bake import bake_normals, verify_bake
     from ..io import FLOAT_SUFFIXES, WRITE_SUFFIXES, write_normal_map
-    from ..io._atomic import atomic_path
 
     o = options
     dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
@@ -232,13 +230,7 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     summary["seconds"] = rep.seconds
     outputs = [Path(path)]
     if report is not None:
-        try:
-            with atomic_path(report, overwrite=overwrite) as tmp:
-                tmp.write_text(json.dumps(summary, indent=2))
-        except BaseException:  # the map and its report, or neither
-            dst.unlink(missing_ok=True)
-            raise
-        outputs.append(Path(report))
+        outputs.append(write_report(report, summary, dst, overwrite=overwrite, indent=2))
     fb = rep.fallbacks
     lines.append(f"wrote {dst}: {rep.size[0]}x{rep.size[1]}, {rep.texels_covered} texels covered, {rep.misses} "
                  f"misses, {sum(fb.values())} fall-backs ({fb.get('outward', 0)} outward hits, "

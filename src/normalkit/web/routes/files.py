@@ -64,15 +64,20 @@ def _named(entry: S.Entry, exc: NormalkitError) -> NormalkitError:
     return NormalkitError(str(exc).replace(str(entry.path), entry.name), option=exc.option, file=entry.name)
 
 
+async def _map_upload(request: Request, st, name: str) -> S.Entry:
+    """An uploaded map for one tool: decoded as the commands read it, not kept among the page's images."""
+    entry = st.session.add_upload(name, await read_body(request))
+    st.session.images.pop(entry.id, None)
+    return entry
+
+
 @router.post("/api/check")
 async def check(request: Request, st: StudioDep, q: CheckQ):
     """``normalkit check`` of the uploaded normal map (the same operation, its JSON report)."""
     from ...ops import check as check_map
 
     options = from_model(CheckOptions, q)
-    data = await read_body(request)
-    entry = st.session.add_upload(q.name, data)
-    st.session.images.pop(entry.id, None)
+    entry = await _map_upload(request, st, q.name)
     try:
         report = check_map(entry.path, None, options).report
     except NormalkitError as exc:
@@ -87,9 +92,7 @@ async def convert(request: Request, st: StudioDep, q: ConvertQ):
     from ...ops import convert as convert_map
 
     options = from_model(ConvertOptions, q)
-    data = await read_body(request)
-    entry = st.session.add_upload(q.name, data)
-    st.session.images.pop(entry.id, None)
+    entry = await _map_upload(request, st, q.name)
     out = entry.path.with_name(f"{entry.path.stem}_{options.to}.png")
     try:
         convert_map(entry.path, out, options)
