@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import re
 import statistics
 import subprocess
 import sys
@@ -26,9 +27,17 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
+TOKEN = ""  # the page's token: every /api/ request carries it, as the page's own requests do
+
+
+def page_token(root: str) -> str:
+    with urllib.request.urlopen(root, timeout=30) as r:
+        return re.search(r'name="normalkit-token" content="([^"]+)"', r.read().decode()).group(1)
+
+
 def fetch(url: str) -> float:
     t = time.perf_counter()
-    with urllib.request.urlopen(url, timeout=30) as r:
+    with urllib.request.urlopen(urllib.request.Request(url, headers={"X-Normalkit-Token": TOKEN}), timeout=30) as r:
         r.read()
         assert r.status == 200
     return time.perf_counter() - t
@@ -44,6 +53,8 @@ def main() -> None:
     proc = subprocess.Popen([str(exe), "studio", "--port", str(port)], stdout=subprocess.PIPE, text=True)
     try:
         proc.stdout.readline()  # "normalkit studio on ..."
+        global TOKEN
+        TOKEN = page_token(f"http://127.0.0.1:{port}/")
         base = f"http://127.0.0.1:{port}/api/map.png?image=i1&max=512"
         with concurrent.futures.ThreadPoolExecutor(a.clients) as pool:  # warm-up: kernels, threads, allocator
             list(pool.map(fetch, [f"{base}&strength={1 + i % 7}" for i in range(a.clients * 25)]))

@@ -116,7 +116,7 @@ def main() -> None:
     try:
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
-            page = b.new_page(viewport={"width": 1600, "height": 1000})
+            page = b.new_page(viewport={"width": 1600, "height": 1000}, bypass_csp=True)  # evaluate() evals
             page.goto(f"http://127.0.0.1:{port}/")
             page.wait_for_function("document.body.dataset.ready === '1'", timeout=120_000)
             page.click('[data-view="map"]')
@@ -144,8 +144,10 @@ def main() -> None:
             peer.mkdir()
             (peer / "three").symlink_to(ROOT / ".venv" / "npm" / "node_modules" / "three" / "build")
             (peer / "index.html").write_text(THREE_PAGE)
+            token = page.evaluate("document.querySelector('meta[name=normalkit-token]').content")
             for name, url in (("albedo.png", "/api/albedo.png?image=i3"), ("normal.png", "/api/map.png?image=i3")):
-                (peer / name).write_bytes(urllib.request.urlopen(f"http://127.0.0.1:{port}{url}").read())
+                request = urllib.request.Request(f"http://127.0.0.1:{port}{url}", headers={"X-Normalkit-Token": token})
+                (peer / name).write_bytes(urllib.request.urlopen(request).read())
             base, srv = serve(peer)
             tp = b.new_page(viewport={"width": 1400, "height": 800})
             tp.goto(base + "/index.html")

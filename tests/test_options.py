@@ -76,7 +76,8 @@ def test_openapi_and_the_page_schema_are_the_declaration():
 
     session = Session(builtins=False)
     try:
-        with TestClient(create_app(session), base_url="http://127.0.0.1:8765") as client:
+        with TestClient(create_app(session), base_url="http://127.0.0.1:8765",
+                        headers={"X-Normalkit-Token": session.token}) as client:
             spec = client.get("/openapi.json").json()
             page = {o["name"]: o for o in client.get("/api/state").json()["options"]}
     finally:

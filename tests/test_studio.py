@@ -40,7 +40,8 @@ def images(tmp_path):
 @pytest.fixture
 def client(images):
     session = Session([str(images["rgb"])])
-    with TestClient(create_app(session, host="127.0.0.1", port=8765), base_url="http://127.0.0.1:8765") as c:
+    with TestClient(create_app(session, host="127.0.0.1", port=8765), base_url="http://127.0.0.1:8765",
+                    headers={"X-Normalkit-Token": session.token}) as c:  # as the page sends it
         c.session_ = session
         yield c
     session.close()
@@ -105,8 +106,11 @@ def test_hostile_requests_are_refused(client, images):
     assert client.get("/api/state", headers={"Host": "evil.example"}).status_code == 400  # DNS rebinding
     assert client.get("/api/state", headers={"Host": "localhost:8765"}).status_code == 200
     data = images["grey8"].read_bytes()
-    r = client.post("/api/images", content=data, headers={"Content-Type": "text/plain"})  # no token
-    assert r.status_code == 403
+    r = client.post("/api/images", content=data, headers={"Content-Type": "text/plain", "X-Normalkit-Token": ""})
+    assert r.status_code == 403  # no token
+    for path in ("/api/state", "/api/map.png?image=i1", "/api/download?image=i1"):  # another site's <img>/<script>
+        r = client.get(path, headers={"X-Normalkit-Token": "guess"})
+        assert r.status_code == 403 and r.headers["content-type"] == "application/json", path
     r = post(client, "/api/images", data, Origin="http://evil.example")
     assert r.status_code == 403
     before = len(client.get("/api/state").json()["images"])
@@ -201,18 +205,12 @@ def server(tmp_path_factory):
     if CHROMIUM is None:
         pytest.skip("chromium is not installed (make sysdeps installs Debian's chromium)")
     pytest.importorskip("playwright")
-    import uvicorn
+    from normalkit.web.app import make_server
 
     folder = tmp_path_factory.mktemp("studio")
     img = write_image(folder / "photo.png", np.round(periodic_height(128, seed=2) * 255).astype(np.uint8))
     session = Session([str(img)])
-    import socket
-
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    app = create_app(session, host="127.0.0.1", port=port)
-    srv = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
+    srv, sock, port = make_server(session, host="127.0.0.1", port=0)  # the command's server, as it is configured
     t = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
     t.start()
     while not srv.started:
@@ -235,7 +233,9 @@ def browser(server):
 
 @pytest.fixture
 def page(browser, server):
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    # the tests' own scripts (wait_for_function's strings) are evals, which the page's CSP refuses: these pages
+    # bypass it; test_the_page_runs_under_its_own_csp loads the page under it
+    page = browser.new_page(viewport={"width": 1400, "height": 900}, bypass_csp=True)
     problems: list[str] = []
     page.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
     page.on("console", lambda m: problems.append(f"{m.type}: {m.text}") if m.type == "error" else None)
@@ -262,6 +262,24 @@ def test_the_page_loads_clean_and_shows_the_command_line_image_first(page, serve
     if os.environ.get("NORMALKIT_WRITE_DOCS"):  # the README's picture, made by this test
         shutil.copy(shot, Path(__file__).parents[1] / "docs" / "img" / "studio.png")
     assert page.problems == []
+
+
+def test_the_page_runs_under_its_own_csp(browser, server):
+    """The Content-Security-Policy the server sends (only this origin's scripts, styles and fetches; blob: and
+    data: images) lets the whole page run: it gets ready, draws the 3D view, and logs no violation."""
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    problems: list[str] = []
+    page.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
+    page.on("console", lambda m: problems.append(f"{m.type}: {m.text}") if m.type in ("error", "warning") else None)
+    try:
+        response = page.goto(server[0] + "/")
+        assert "script-src 'self'" in response.headers["content-security-policy"]
+        page.wait_for_selector("body[data-ready='1']", state="attached", timeout=90_000)
+        page.select_option("#image", index=1)
+        page.wait_for_timeout(1500)
+    finally:
+        page.close()
+    assert problems == []
 
 
 def test_a_control_changes_the_map_and_the_command(page):
@@ -309,6 +327,10 @@ def _browser_frame(page, **changes) -> np.ndarray:
     page.evaluate("window.studio.draw()")
     page.wait_for_timeout(500)
     return _canvas(page)
+
+
+#: fetch()'s init for a test's own /api/ request from the page: the token the page's meta tag holds
+TOKEN_HEADERS = "{headers: {'X-Normalkit-Token': document.querySelector('meta[name=normalkit-token]').content}}"
 
 
 def _mesh(payload):
@@ -365,7 +387,7 @@ def _use_rocks(page):
 
 def test_the_webgl2_render_agrees_with_normalkit_render(page, server):
     _use_rocks(page)
-    sphere = _mesh(page.evaluate("fetch('/api/mesh/sphere').then(r => r.json())"))
+    sphere = _mesh(page.evaluate(f"fetch('/api/mesh/sphere', {TOKEN_HEADERS}).then(r => r.json())"))
     ref = _moderngl_frame(server[1], sphere)
     covered, mean, within = _compare(ref, _browser_frame(page))
     assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
@@ -377,7 +399,7 @@ def test_the_webgl2_render_agrees_with_normalkit_render(page, server):
 def test_the_webgl2_pbr_render_agrees_with_normalkit_render(page, server):
     """The same chunk files (brdf, ibl, tonemap) in the browser: PBR with the studio environment."""
     _use_rocks(page)
-    sphere = _mesh(page.evaluate("fetch('/api/mesh/sphere').then(r => r.json())"))
+    sphere = _mesh(page.evaluate(f"fetch('/api/mesh/sphere', {TOKEN_HEADERS}).then(r => r.json())"))
     ref = _moderngl_frame(server[1], sphere, pbr={"metallic": 0.6, "roughness": 0.35})
     got = _browser_frame(page, lighting="pbr", metallic=0.6, roughness=0.35)
     covered, mean, within = _compare(ref, got)

@@ -46,7 +46,8 @@ def test_cli_studio_and_batch_write_the_same_bytes(tmp_path, source, fmt, opts):
 
     session = Session([str(source)], builtins=False)
     try:
-        with TestClient(create_app(session), base_url="http://127.0.0.1:8765") as client:
+        with TestClient(create_app(session), base_url="http://127.0.0.1:8765",
+                        headers={"X-Normalkit-Token": session.token}) as client:
             q = "&".join(f"{k}={v}" for k, v in opts.items())
             r = client.get(f"/api/download?image=i1&format={fmt}&{q}")
             assert r.status_code == 200, r.text

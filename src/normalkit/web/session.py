@@ -22,6 +22,10 @@ from ..errors import NormalkitError
 from ..generate.options import DEFAULTS, GenerateOptions
 
 FORMATS = {"png": ".png", "tga": ".tga", "tif": ".tif", "exr": ".exr"}
+#: The uploads kept: at most this many bytes of decoded pixels (and this many images); the oldest upload goes
+#: first (the command line's and the built-in images stay).
+UPLOAD_BUDGET_BYTES = 2 << 30
+MAX_UPLOADS = 64
 _height_lock = threading.Lock()
 
 
@@ -32,6 +36,7 @@ class Entry:
     path: Path  #: the file as received: what the equivalent command reads
     pixels: np.ndarray
     heights: dict = field(default_factory=dict)  #: the last height made of it, by the options it depends on
+    upload: bool = False  #: an upload (its folder is the session's, removed when it is dropped)
 
 
 def safe_name(name: str) -> str:
@@ -62,12 +67,32 @@ class Session:
                 path = write_image(self.folder / name, np.round(albedo * 255).astype(np.uint8), overwrite=True)
                 self._add(name, path, read_image(path).pixels)
 
-    def _add(self, name: str, path: Path, pixels: np.ndarray) -> Entry:
+    def _add(self, name: str, path: Path, pixels: np.ndarray, *, upload: bool = False) -> Entry:
         with self._lock:
             self._counter += 1
-            entry = Entry(f"i{self._counter}", name, path, pixels)
+            entry = Entry(f"i{self._counter}", name, path, pixels, upload=upload)
             self.images[entry.id] = entry
+        if upload:
+            self._evict()
         return entry
+
+    def _evict(self) -> None:
+        """Drop the oldest uploads while the uploads hold more than the budget (the newest always stays)."""
+        while True:
+            with self._lock:
+                uploads = [e for e in self.images.values() if e.upload]
+                used = sum(e.pixels.nbytes for e in uploads)
+                if len(uploads) <= 1 or (used <= UPLOAD_BUDGET_BYTES and len(uploads) <= MAX_UPLOADS):
+                    return
+                oldest = uploads[0]
+            self.discard(oldest)
+
+    def discard(self, entry: Entry) -> None:
+        """Forget an image; an upload's file (and anything made beside it) is removed."""
+        with self._lock:
+            self.images.pop(entry.id, None)
+        if entry.upload:
+            shutil.rmtree(entry.path.parent, ignore_errors=True)
 
     def add_upload(self, name: str, data: bytes) -> Entry:
         """Decode an upload with the CLI's readers and pixel limit; keep its bytes as the command's input."""
@@ -85,7 +110,7 @@ class Session:
         except NormalkitError as exc:
             shutil.rmtree(folder, ignore_errors=True)
             raise NormalkitError(str(exc).replace(str(path), name)) from None
-        return self._add(name, path, pixels)
+        return self._add(name, path, pixels, upload=True)
 
     def get(self, image_id: str) -> Entry:
         entry = self.images.get(image_id)

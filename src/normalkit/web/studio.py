@@ -16,6 +16,53 @@ from ..errors import NormalkitError
 from .session import Session
 
 MAX_UPLOAD_BYTES = 256 << 20
+#: One request's work, estimated before it starts (multiply-adds: the kernels' and the blurs' taps per texel): at
+#: most this much, about 10 s of a 2-core machine. The command line has no such cap: its time is its user's.
+MAX_REQUEST_WORK = 4e10
+#: Memory a map request holds at its peak, per texel (the height, the map, the PNG's rows and its bytes)
+BYTES_PER_TEXEL = 16
+
+
+def _memory_budget() -> int:
+    """What the requests running at once may hold together: a quarter of the machine's memory, at most 8 GiB."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        total = 8 << 30
+    return int(min(8 << 30, total // 4))
+
+
+MEMORY_BUDGET = _memory_budget()
+
+
+class Refused(Exception):
+    """A request the studio will not run now (413: never at this size; 503: not while others run), said in one
+    line that names what to change."""
+
+    def __init__(self, status: int, message: str):
+        super().__init__(message)
+        self.status = status
+
+
+def map_cost(shape: tuple[int, ...], options: Any, max_size: int | None = None) -> tuple[float, int]:
+    """(multiply-adds, bytes) of one map of an image of this shape: the texels computed (a reduced preview
+    computes every k-th, its blur scaled by 1/k, as :func:`normalkit.web.session.normals` does) times the taps
+    of the derivative kernel and of each Gaussian (scipy's, truncated at 4 sigma, two passes)."""
+    import math
+
+    from ..generate.normals import _weights, band_sigma
+
+    h, w = int(shape[0]), int(shape[1])
+    step = math.ceil(max(h, w) / max_size) if max_size and max(h, w) > max_size else 1
+    texels = math.ceil(h / step) * math.ceil(w / step)
+
+    def gaussian(sigma: float) -> int:
+        return 2 * (2 * int(4 * sigma + 0.5) + 1) if sigma > 0 else 0
+
+    taps = 32 + gaussian(min(options.blur, max(h, w)) / step)  # a wider blur is the operation's to refuse
+    weights = _weights(options.weights)
+    taps += sum(gaussian(band_sigma(i)) + 25 for i, wgt in enumerate(weights) if wgt and len(weights) > 1)
+    return float(texels) * taps, texels * (BYTES_PER_TEXEL + 8 * (len(weights) > 1))
 
 
 class Studio:
@@ -28,6 +75,7 @@ class Studio:
         self._seq_lock = threading.Lock()
         self._busy = 0
         self._busy_lock = threading.Lock()
+        self._held = 0  # bytes the running requests hold (their estimates)
 
     def superseded(self, view: str | None, seq: int | None) -> bool:
         """A preview request older than one already seen for the same view: drop it, nothing queues."""
@@ -56,6 +104,27 @@ class Studio:
         finally:
             with self._busy_lock:
                 self._busy -= 1
+
+
+    @contextlib.contextmanager
+    def bounded(self, work: float, memory: int, *, what: str) -> Iterator[None]:
+        """Run a request whose cost was estimated, or refuse it before any work: too costly for one request
+        (413) or, with the others running, for the memory budget (503)."""
+        if work > MAX_REQUEST_WORK:
+            raise Refused(413, f"{what}: too much work for one request (a smaller blur or fewer bands, a reduced "
+                               f"preview, or the command line)")
+        if memory > MEMORY_BUDGET:
+            raise Refused(413, f"{what}: needs {memory / 2**30:.1f} GiB, over the studio's "
+                               f"{MEMORY_BUDGET / 2**30:.1f} GiB (a reduced preview, or the command line)")
+        with self._busy_lock:
+            if self._held + memory > MEMORY_BUDGET:
+                raise Refused(503, f"{what}: busy with other requests' memory; try again when they are done")
+            self._held += memory
+        try:
+            yield
+        finally:
+            with self._busy_lock:
+                self._held -= memory
 
 
 def studio(request: Request) -> Studio:

@@ -65,9 +65,11 @@ def _named(entry: S.Entry, exc: NormalkitError) -> NormalkitError:
 
 
 async def _map_upload(request: Request, st, name: str) -> S.Entry:
-    """An uploaded map for one tool: decoded as the commands read it, not kept among the page's images."""
+    """An uploaded map for one tool: decoded as the commands read it, not kept among the page's images (the
+    route discards it, its file and what it made, when it is done)."""
     entry = st.session.add_upload(name, await read_body(request))
-    st.session.images.pop(entry.id, None)
+    with st.session._lock:
+        st.session.images.pop(entry.id, None)
     return entry
 
 
@@ -82,6 +84,8 @@ async def check(request: Request, st: StudioDep, q: CheckQ):
         report = check_map(entry.path, None, options).report
     except NormalkitError as exc:
         raise _named(entry, exc) from None
+    finally:
+        st.session.discard(entry)
     report["file"] = entry.name
     return report
 
@@ -95,8 +99,13 @@ async def convert(request: Request, st: StudioDep, q: ConvertQ):
     entry = await _map_upload(request, st, q.name)
     out = entry.path.with_name(f"{entry.path.stem}_{options.to}.png")
     try:
-        convert_map(entry.path, out, options)
+        result = convert_map(entry.path, out, options)
+        data = out.read_bytes()
     except NormalkitError as exc:
         raise _named(entry, exc) from None
-    return Response(out.read_bytes(), media_type="image/png",
-                    headers={"Content-Disposition": f'attachment; filename="{out.name}"'})
+    finally:
+        st.session.discard(entry)  # the upload and the converted file: nothing stays on disk
+    headers = {"Content-Disposition": f'attachment; filename="{out.name}"'}
+    if result.warnings:  # the warning the command prints (an untagged map that looks DirectX), as a fixed text
+        headers["X-Normalkit-Warning"] = "untagged map that looks DirectX: say its convention if it is"
+    return Response(data, media_type="image/png", headers=headers)

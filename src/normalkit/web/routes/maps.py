@@ -13,7 +13,7 @@ from ...generate.options import GenerateOptions
 from ...options import from_model
 from .. import session as S
 from ..queries import Q, preview_size
-from ..studio import StudioDep
+from ..studio import StudioDep, map_cost
 
 router = APIRouter()
 MEDIA = {"png": "image/png", "tga": "image/x-tga", "tif": "image/tiff", "exr": "image/x-exr"}
@@ -34,7 +34,7 @@ def the_map(st: Any, q: Any, *, rgba: bool) -> np.ndarray | None:
     if st.superseded(q.view, q.seq):
         return None
     entry = st.session.get(q.image)
-    with st.cores_shared():
+    with st.bounded(*map_cost(entry.pixels.shape, options, size), what="map"), st.cores_shared():
         return S.normals(entry, options, max_size=size, rgba=rgba)
 
 
@@ -75,8 +75,9 @@ def height_png(st: StudioDep, q: Q):
     if st.superseded(q.view, q.seq):
         return Response(status_code=204)
     entry = st.session.get(q.image)
-    h = to_unit_float(np.asarray(height_for(entry.pixels, options)))
-    return png(np.round(np.clip(h, 0, 1) * 255).astype(np.uint8))
+    with st.bounded(*map_cost(entry.pixels.shape, options), what="height"):
+        h = to_unit_float(np.asarray(height_for(entry.pixels, options)))
+        return png(np.round(np.clip(h, 0, 1) * 255).astype(np.uint8))
 
 
 @router.get("/api/albedo.png")
@@ -93,7 +94,9 @@ def albedo_png(st: StudioDep, image: Annotated[str, Query(max_length=200)] = "")
 @router.get("/api/download")
 def download(st: StudioDep, q: Q):
     """The file ``normalkit generate`` writes for these options (byte for byte), named <stem>_normal.<ext>."""
-    data, name = S.download(st.session.get(q.image), from_model(GenerateOptions, q), q.format)
+    entry, options = st.session.get(q.image), from_model(GenerateOptions, q)
+    with st.bounded(*map_cost(entry.pixels.shape, options), what="download"):
+        data, name = S.download(entry, options, q.format)
     return Response(data, media_type=MEDIA[q.format],
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})
 

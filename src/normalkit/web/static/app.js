@@ -28,8 +28,8 @@ function say(text, isError = false) {
   m.className = isError ? "error" : "";
 }
 
-async function api(path, init = {}) {
-  const r = await fetch(path, init);
+async function api(path, init = {}) {  // every /api/ request carries the page's token (the server asks for it)
+  const r = await fetch(path, { ...init, headers: { "X-Normalkit-Token": TOKEN, ...(init.headers || {}) } });
   if (!r.ok && r.status !== 204) {
     let text = `${r.status}`;
     try { text = (await r.json()).error || text; } catch { /* not JSON */ }
