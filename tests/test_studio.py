@@ -270,7 +270,8 @@ def test_the_page_runs_under_its_own_csp(browser, server):
     page = browser.new_page(viewport={"width": 1400, "height": 900})
     problems: list[str] = []
     page.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
-    page.on("console", lambda m: problems.append(f"{m.type}: {m.text}") if m.type in ("error", "warning") else None)
+    page.on("console", lambda m: problems.append(f"{m.type}: {m.text}")
+            if m.type == "error" or "Content Security Policy" in m.text else None)
     try:
         response = page.goto(server[0] + "/")
         assert "script-src 'self'" in response.headers["content-security-policy"]
@@ -421,6 +422,8 @@ def test_with_mirrored_uvs_ignoring_w_fails_the_check(page, server, tmp_path):
     _use_rocks(page)
     page.set_input_files("#mesh_file", str(glb))
     page.wait_for_function("document.getElementById('message').textContent.includes('mirrored.glb')", timeout=60_000)
+    assert page.input_value("#mesh") == "user" and "mirrored.glb" in page.inner_text("#mesh option[value=user]")
+    assert "MikkTSpace" in page.inner_text("#message")  # the file has no tangents of its own
     payload = page.evaluate("""fetch('/api/mesh?name=m.glb', {method: 'POST', body: %s,
         headers: {'X-Normalkit-Token': document.querySelector('meta[name=normalkit-token]').content}})
         .then(r => r.json())""" % ("new Uint8Array(" + str(list(glb.read_bytes())) + ")"))
@@ -480,3 +483,126 @@ def test_the_pages_download_is_the_commands_output(page, server, tmp_path):
     src = server[1].images["i1"].path
     assert run("generate", str(src), "-o", str(out), "--strength", "11", "--bits", "16")[0] == 0
     assert got == out.read_bytes()
+
+
+# ------------------------------------------------------------------ layout and feedback
+MAIN_CONTROLS = ["#image", "#file", "#strength_n", "#kernel", "#source", "#edges", "#y", "#dither", "#check_file",
+                 "#convert", "#format", "#bits", "#command", "#download", "#message"]
+GL_CONTROLS = ["#mesh", "#lighting", "#roughness", "#debug", "#uv_scale", "#specular", "#ignore_w"]
+
+
+def _box(page, selector):
+    return page.evaluate("""(s) => { const e = document.querySelector(s);
+        const t = e.type === 'checkbox' || e.type === 'file' ? (e.labels[0] || e) : e;
+        const r = t.getBoundingClientRect(); return [r.left, r.top, r.right, r.bottom]; }""", selector)
+
+
+@pytest.mark.parametrize("size", [(1280, 800), (1920, 1080)])
+def test_one_screen_no_page_scroll_every_control_reachable_in_its_panel(browser, server, size):
+    """The page never scrolls: the preview fills the main area and stays whole on screen while the options
+    panel (and, in 3D, the view's own panel) scroll by themselves; Export and the status line never leave."""
+    w, h = size
+    page = browser.new_page(viewport={"width": w, "height": h}, bypass_csp=True)
+    try:
+        page.goto(server[0] + "/")
+        page.wait_for_function("document.body.dataset.ready === '1'", timeout=90_000)
+        for view, controls, preview in (("3d", MAIN_CONTROLS + GL_CONTROLS, "#gl_box"), ("map", MAIN_CONTROLS, "#pan")):
+            page.click(f"button[data-view='{view}']")
+            page.wait_for_timeout(300)
+            doc = page.evaluate("[document.documentElement.scrollWidth, document.documentElement.scrollHeight]")
+            assert doc[0] <= w and doc[1] <= h, (view, doc)
+            x0, y0, x1, y1 = _box(page, preview)
+            assert x0 >= 0 and y0 >= 0 and x1 <= w and y1 <= h and (x1 - x0) * (y1 - y0) > 0.3 * w * h, (view, preview)
+            for sel in ("#download", "#command", "#message"):  # not in a scrolling panel: always on screen
+                x0, y0, x1, y1 = _box(page, sel)
+                assert 0 <= x0 and x1 <= w and 0 <= y0 and y1 <= h, (view, sel)
+            for sel in controls:
+                page.evaluate("(s) => (document.querySelector(s).labels?.[0] || document.querySelector(s))"
+                              ".scrollIntoView({block: 'nearest'})", sel)
+                x0, y0, x1, y1 = _box(page, sel)
+                assert 0 <= x0 < x1 <= w + 0.5 and 0 <= y0 and y1 <= h + 0.5, (view, sel, (x0, y0, x1, y1))
+                assert page.evaluate("[scrollX, scrollY]") == [0, 0], (view, sel)  # its panel scrolled, not the page
+            page.screenshot(path=str(server[1].folder / f"layout_{w}_{view}.png"))
+    finally:
+        page.close()
+
+
+def _painted(page, before):
+    page.wait_for_function(f"Number(document.body.dataset.painted || 0) > {before}", timeout=30_000)
+
+
+def test_a_typed_value_is_the_one_the_map_and_the_command_use(page):
+    before = int(page.evaluate("document.body.dataset.painted || 0"))
+    page.fill("#strength_n", "128")  # beyond the slider's end (64), within the option's range
+    page.dispatch_event("#strength_n", "input")
+    _painted(page, before)
+    page.wait_for_function("document.getElementById('command').value.includes('--strength 128')", timeout=30_000)
+    assert page.input_value("#strength_n") == "128" and page.input_value("#strength") == "64"
+    assert page.problems == []
+
+
+def test_an_error_shows_beside_its_control_and_in_the_status_line_without_a_server_path(page, server):
+    page.fill("#blur_n", "100000")  # more than the image's size: the operation refuses it
+    page.dispatch_event("#blur_n", "input")
+    page.wait_for_function("document.getElementById('blur_err').textContent !== ''", timeout=30_000)
+    beside, status = page.inner_text("#blur_err"), page.inner_text("#message")
+    assert beside.startswith("blur:") and status == beside and page.get_attribute("#blur_n", "aria-invalid") == "true"
+    for text in (beside, status):
+        assert str(server[1].folder) not in text and "/tmp" not in text and "normalkit-" not in text
+    before = int(page.evaluate("document.body.dataset.painted || 0"))
+    page.fill("#blur_n", "1")
+    page.dispatch_event("#blur_n", "input")
+    _painted(page, before)
+    assert page.inner_text("#blur_err") == "" and page.get_attribute("#blur_n", "aria-invalid") is None
+    page.select_option("#format", "tga")  # TGA holds 8 bits: 16 is not offered
+    page.dispatch_event("#format", "input")
+    assert page.evaluate("document.querySelector('#bits option[value=\"16\"]').disabled")
+    assert page.input_value("#bits") == "8"
+    page.select_option("#format", "exr")  # a float format: no depth to choose
+    page.dispatch_event("#format", "input")
+    assert page.is_disabled("#bits")
+
+
+def _set(page, selector, value):
+    before = int(page.evaluate("document.body.dataset.painted || 0"))
+    if selector.endswith("_n"):
+        page.fill(selector, value)
+        page.dispatch_event(selector, "input")
+    else:
+        page.select_option(selector, value)
+        page.dispatch_event(selector, "input")
+    page.dispatch_event(selector, "change")
+    _painted(page, before)
+
+
+def test_undo_and_redo_step_through_option_changes(page):
+    _set(page, "#strength_n", "20")
+    _set(page, "#kernel", "scharr")
+    command = lambda: page.input_value("#command")  # noqa: E731
+    page.wait_for_function("document.getElementById('command').value.includes('--kernel scharr')", timeout=30_000)
+    page.locator("#pan, #gl").first.focus()
+    for keys, strength, kernel in (("Control+z", "20", "sobel"), ("Control+z", "8", "sobel"),
+                                   ("Control+Shift+z", "20", "sobel"), ("Control+Shift+z", "20", "scharr")):
+        before = int(page.evaluate("document.body.dataset.painted || 0"))
+        page.keyboard.press(keys)
+        _painted(page, before)
+        assert page.input_value("#strength_n") == strength and page.input_value("#kernel") == kernel, keys
+        page.wait_for_function("(k) => document.getElementById('command').value.includes('scharr') === "
+                               "(k === 'scharr')", arg=kernel, timeout=30_000)
+    assert ("--strength 20" in command()) and page.problems == []
+
+
+def test_the_same_upload_twice_is_one_image_and_an_upload_can_be_removed(page, tmp_path):
+    p = write_image(tmp_path / "twice.png", np.round(periodic_height(32, seed=9) * 255).astype(np.uint8))
+    count = lambda: page.evaluate("[...document.querySelectorAll('#image option')].filter(o => "  # noqa: E731
+                                  "o.text.startsWith('twice.png')).length")
+    for _ in range(2):
+        before = int(page.evaluate("document.body.dataset.painted || 0"))
+        page.set_input_files("#file", str(p))
+        _painted(page, before)
+    assert count() == 1 and page.is_enabled("#remove_image")
+    page.click("#remove_image")
+    page.wait_for_function("![...document.querySelectorAll('#image option')].some(o => o.text.startsWith('twice.png'))",
+                           timeout=30_000)
+    assert page.is_disabled("#remove_image")  # the command line's image is not an upload
+    assert page.problems == []

@@ -38,6 +38,8 @@ WRITE_SUFFIXES = (".png", ".tga", ".tif", ".tiff", ".exr", ".npy", ".dds", ".ktx
 #: block-compressed containers: written from normal vectors (write_normal_map), read back as decoded texels
 COMPRESSED_SUFFIXES = (".dds", ".ktx2")
 FLOAT_SUFFIXES = (".exr", ".npy")
+#: The integer depths each integer format holds (the studio offers only these)
+INTEGER_BITS = {".png": (8, 16), ".tif": (8, 16), ".tiff": (8, 16), ".tga": (8,)}
 
 
 def default_max_pixels() -> int:
@@ -313,10 +315,11 @@ def write_image(
     if suffix in COMPRESSED_SUFFIXES:
         raise _fail(p, "a block-compressed file is written from normal vectors: use write_normal_map or "
                        "normalkit encode")
-    if suffix in (".png", ".tif", ".tiff", ".tga") and a.dtype not in (np.uint8, np.uint16):
+    if suffix in INTEGER_BITS and a.dtype not in (np.uint8, np.uint16):
         raise _fail(p, f"{suffix} needs uint8 or uint16 pixels, got {a.dtype}")
-    if suffix == ".tga" and a.dtype != np.uint8:
-        raise _fail(p, "TGA holds 8 bits per channel; use .png or .tif for 16 bits")
+    if suffix in INTEGER_BITS and a.dtype.itemsize * 8 not in INTEGER_BITS[suffix]:
+        raise _fail(p, f"{suffix[1:].upper()} holds {'/'.join(map(str, INTEGER_BITS[suffix]))} bits per channel; "
+                       f"use .png or .tif for 16 bits")
     with atomic_path(p, overwrite=overwrite) as tmp:
         if suffix == ".png":
             tmp.write_bytes(encode_png(a, compression=compression, text=meta))
@@ -431,7 +434,7 @@ def write_normal_map(
         return write_compressed(p, n, "bc5", mips=True, convention=convention.value, overwrite=overwrite)[0]
     if p.suffix.lower() in FLOAT_SUFFIXES:
         return write_image(p, n, meta=meta, overwrite=overwrite)
-    if p.suffix.lower() == ".tga" and bits != 8:
+    if bits not in INTEGER_BITS.get(p.suffix.lower(), (bits,)):
         raise NormalkitError(f"{p}: TGA holds 8 bits per channel (bits={bits}); use .png or .tif")
     # integers: quantised as OpenGL, DirectX's green flipped in the integer domain (max - g: exact both ways)
     return write_image(p, encode(n, bits=bits, dither=dither, y=convention.value), compression=compression,

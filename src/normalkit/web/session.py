@@ -37,6 +37,7 @@ class Entry:
     pixels: np.ndarray
     heights: dict = field(default_factory=dict)  #: the last height made of it, by the options it depends on
     upload: bool = False  #: an upload (its folder is the session's, removed when it is dropped)
+    digest: str = ""  #: an upload's SHA-256: the same file uploaded again is the same image
 
 
 def safe_name(name: str) -> str:
@@ -67,10 +68,10 @@ class Session:
                 path = write_image(self.folder / name, np.round(albedo * 255).astype(np.uint8), overwrite=True)
                 self._add(name, path, read_image(path).pixels)
 
-    def _add(self, name: str, path: Path, pixels: np.ndarray, *, upload: bool = False) -> Entry:
+    def _add(self, name: str, path: Path, pixels: np.ndarray, *, upload: bool = False, digest: str = "") -> Entry:
         with self._lock:
             self._counter += 1
-            entry = Entry(f"i{self._counter}", name, path, pixels, upload=upload)
+            entry = Entry(f"i{self._counter}", name, path, pixels, upload=upload, digest=digest)
             self.images[entry.id] = entry
         if upload:
             self._evict()
@@ -94,11 +95,21 @@ class Session:
         if entry.upload:
             shutil.rmtree(entry.path.parent, ignore_errors=True)
 
-    def add_upload(self, name: str, data: bytes) -> Entry:
-        """Decode an upload with the CLI's readers and pixel limit; keep its bytes as the command's input."""
+    def add_upload(self, name: str, data: bytes, *, reuse: bool = True) -> Entry:
+        """Decode an upload with the CLI's readers and pixel limit; keep its bytes as the command's input. The
+        same file (name and bytes) uploaded again is the image already here (``reuse``), now the newest."""
+        import hashlib
+
         from ..io import read_image
 
         name = safe_name(name)
+        digest = hashlib.sha256(data).hexdigest()
+        with self._lock:
+            same = next((e for e in self.images.values() if reuse and e.upload and e.digest == digest
+                         and e.name == name), None)
+            if same is not None:
+                self.images[same.id] = self.images.pop(same.id)  # the newest: the last to be evicted
+                return same
         with self._lock:
             self._counter += 1
             folder = self.folder / f"u{self._counter}"
@@ -110,7 +121,7 @@ class Session:
         except NormalkitError as exc:
             shutil.rmtree(folder, ignore_errors=True)
             raise NormalkitError(str(exc).replace(str(path), name)) from None
-        return self._add(name, path, pixels, upload=True)
+        return self._add(name, path, pixels, upload=True, digest=digest)
 
     def get(self, image_id: str) -> Entry:
         entry = self.images.get(image_id)
@@ -172,6 +183,7 @@ def download(entry: Entry, options: GenerateOptions, fmt: str) -> tuple[bytes, s
         out = Path(tmp) / name
         try:
             generate(entry.path, out, options)
-        except NormalkitError as exc:
-            raise NormalkitError(str(exc).replace(str(entry.path), entry.name), option=exc.option) from None
+        except NormalkitError as exc:  # the paths as the page knows them: never a server path
+            text = str(exc).replace(str(out), name).replace(str(entry.path), entry.name)
+            raise NormalkitError(text, option=exc.option) from None
         return out.read_bytes(), name

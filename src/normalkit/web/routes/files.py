@@ -9,6 +9,7 @@ from fastapi.responses import Response
 
 from ...errors import NormalkitError
 from ...generate.options import GenerateOptions
+from ...io.images import INTEGER_BITS
 from ...ops.maps import CheckOptions, ConvertOptions
 from ...options import from_model, schema
 from .. import session as S
@@ -22,11 +23,13 @@ router = APIRouter()
 @router.get("/api/state")
 def state(st: StudioDep):
     """Images (id, name, size), the options' schema (what the page builds its controls from: name, kind,
-    default, range or choices, help, control), the formats and the meshes."""
-    images = [{"id": e.id, "name": e.name, "width": int(e.pixels.shape[1]), "height": int(e.pixels.shape[0])}
-              for e in st.session.images.values()]
+    default, range or choices, help, control), the formats (with the integer depths each holds: none for a
+    float format) and the meshes."""
+    images = [{"id": e.id, "name": e.name, "width": int(e.pixels.shape[1]), "height": int(e.pixels.shape[0]),
+               "upload": e.upload} for e in st.session.images.values()]
     return {"images": images, "options": schema(GenerateOptions), "convert": schema(ConvertOptions),
-            "formats": list(S.FORMATS), "meshes": list(MESHES)}
+            "formats": list(S.FORMATS), "meshes": list(MESHES),
+            "format_bits": {f: list(INTEGER_BITS.get(suffix, ())) for f, suffix in S.FORMATS.items()}}
 
 
 @router.get("/api/environment")
@@ -59,6 +62,16 @@ async def upload(request: Request, st: StudioDep, name: str = "upload.png"):
             "height": int(entry.pixels.shape[0])}
 
 
+@router.delete("/api/images/{image_id}", status_code=204)
+def remove(st: StudioDep, image_id: str):
+    """Forget an upload and remove its file (the command line's and the built-in images stay)."""
+    entry = st.session.get(image_id[:40])
+    if not entry.upload:
+        raise NormalkitError(f"image: {entry.name} is not an upload; only uploads can be removed", option="image")
+    st.session.discard(entry)
+    return Response(status_code=204)
+
+
 def _named(entry: S.Entry, exc: NormalkitError) -> NormalkitError:
     """An error about an upload's temporary file, naming the file as the user sent it."""
     return NormalkitError(str(exc).replace(str(entry.path), entry.name), option=exc.option, file=entry.name)
@@ -67,7 +80,7 @@ def _named(entry: S.Entry, exc: NormalkitError) -> NormalkitError:
 async def _map_upload(request: Request, st, name: str) -> S.Entry:
     """An uploaded map for one tool: decoded as the commands read it, not kept among the page's images (the
     route discards it, its file and what it made, when it is done)."""
-    entry = st.session.add_upload(name, await read_body(request))
+    entry = st.session.add_upload(name, await read_body(request), reuse=False)
     with st.session._lock:
         st.session.images.pop(entry.id, None)
     return entry

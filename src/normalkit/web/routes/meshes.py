@@ -85,9 +85,11 @@ async def user_mesh(request: Request, name: str = "model.glb"):
         raise NormalkitError(f"{safe}: has no texture coordinates, so a normal map cannot be placed on it")
     if m.normals is None:
         m = m.with_(normals=vertex_normals(m.positions, m.faces))
+    tangents = "file"
     if m.tangents is None:
         m, _ = compute_tangents(m)
+        tangents = "mikktspace"
     lo, hi = m.positions.min(axis=0), m.positions.max(axis=0)  # fit the view: centred, within radius 1
     centred = m.positions - (lo + hi) / 2
     scale = 1.0 / max(float(np.sqrt((centred * centred).sum(axis=1).max())), 1e-12)
-    return _mesh_payload(m.with_(positions=centred * scale, name=safe))
+    return {**_mesh_payload(m.with_(positions=centred * scale, name=safe)), "tangents": tangents}

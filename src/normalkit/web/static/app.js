@@ -22,10 +22,35 @@ let zoom = { scale: 0, x: 0, y: 0 };  // scale 0: fit
 const camera = { azimuth: 20, elevation: 15, distance: 3.4, target: [0, 0, 0], fov: 40 };
 let moving = false, idleTimer = null;
 
-function say(text, isError = false) {
+function say(text, isError = false) {  // the status line at the foot of the page: always on screen
   const m = $("message");
   m.textContent = text;
+  m.title = text;
   m.className = isError ? "error" : "";
+}
+
+let busyCount = 0;
+function busy(delta) {  // the spinner in the status line, while any request runs
+  busyCount = Math.max(0, busyCount + delta);
+  $("busy").hidden = busyCount === 0;
+  document.body.dataset.busy = busyCount ? "1" : "0";
+}
+
+function clearErrors() {
+  for (const el of document.querySelectorAll("[aria-invalid=true]")) el.removeAttribute("aria-invalid");
+  for (const el of document.querySelectorAll(".field-error")) el.textContent = "";
+}
+
+function showError(e, fallback = null) {  // in the status line, and beside the control it names ("strength: ...")
+  const text = e.message || String(e);
+  say(text, true);
+  const name = (text.match(/^([a-z_]+):/) || [])[1];
+  const o = OPTIONS.find((x) => x.name === name) || (fallback && OPTIONS.find((x) => x.name === fallback));
+  const target = o ? o.name : (name && $(name + "_err") ? name : fallback);
+  if (!target || !$(target + "_err")) return;
+  $(target + "_err").textContent = text;
+  $(target).setAttribute("aria-invalid", "true");
+  if ($(target + "_n")) $(target + "_n").setAttribute("aria-invalid", "true");
 }
 
 async function api(path, init = {}) {  // every /api/ request carries the page's token (the server asks for it)
@@ -40,16 +65,28 @@ async function api(path, init = {}) {  // every /api/ request carries the page's
 
 function option(name) { return state.options.find((o) => o.name === name); }
 
+// A slider's value is its number box's: the box takes the option's whole range (the command's), the slider's
+// end only stops moving. So a typed 128 is 128 in the box, the map and the command.
+function valueOf(o) { return isSlider(o) ? $(o.name + "_n").value : $(o.name).value; }
+
+function setValue(o, v) {
+  const el = $(o.name);
+  if (o.kind === "switch") { el.checked = !!v && v !== "0"; return; }
+  el.value = v ?? "";
+  if (isSlider(o)) $(o.name + "_n").value = v ?? "";
+}
+
 function options() {
   const q = new URLSearchParams();
   const groups = new Set();  // options that exclude each other: the first one set wins
   for (const o of OPTIONS) {
     const el = $(o.name);
     if (o.kind === "switch") { if (el.checked) q.set(o.name, "1"); continue; }
-    if (el.value === "" || el.value === String(o.default ?? "")) continue;
+    const value = valueOf(o);
+    if (value === "" || value === String(o.default ?? "")) continue;
     if (o.exclusive && groups.has(o.exclusive)) continue;
     if (o.exclusive) groups.add(o.exclusive);
-    q.set(o.name, el.value);
+    q.set(o.name, value);
   }
   return q;
 }
@@ -90,13 +127,23 @@ function fillSelect(id, values, value) {
 }
 
 function resetOptions() {
-  for (const o of OPTIONS) {
-    const el = $(o.name);
-    if (o.kind === "switch") el.checked = !!o.default;
-    else el.value = o.default ?? "";
-    if (isSlider(o)) $(o.name + "_n").value = el.value;
-  }
+  for (const o of OPTIONS) setValue(o, o.default ?? "");
 }
+
+// ------------------------------------------------------------------ undo and redo over option changes
+const history = { past: [], future: [], current: null };
+function snapshot() { return Object.fromEntries(OPTIONS.map((o) => [o.name, o.kind === "switch" ? $(o.name).checked : valueOf(o)])); }
+function record() {  // on each committed change (a slider let go, a choice made): one step of the history
+  const s = snapshot();
+  if (history.current && JSON.stringify(s) === JSON.stringify(history.current)) return;
+  if (history.current) history.past.push(history.current);
+  if (history.past.length > 200) history.past.shift();
+  history.current = s;
+  history.future = [];
+}
+function restore(s) { for (const o of OPTIONS) setValue(o, s[o.name]); history.current = s; refresh(); }
+function undo() { if (history.past.length) { history.future.push(history.current); restore(history.past.pop()); } }
+function redo() { if (history.future.length) { history.past.push(history.current); restore(history.future.pop()); } }
 
 function make(tag, props = {}) { return Object.assign(document.createElement(tag), props); }
 
@@ -105,6 +152,8 @@ function describe(o) {  // the help, with the unit and the range, as --help show
     ? ` (${o.min === null ? "(-inf" : (o.min_open ? "(" : "[") + o.min}, ${o.max === null ? "inf)" : o.max + (o.max_open ? ")" : "]")})` : "";
   return `${o.help}${o.unit ? ` [${o.unit}]` : ""}${range}`;
 }
+
+function errorLine(o) { return make("p", { id: o.name + "_err", className: "field-error", role: "alert" }); }
 
 function control(o) {  // one option's control, from its schema entry
   const c = o.control, label = make("label", { htmlFor: o.name, textContent: (c.label || o.name) + (o.unit ? ` (${o.unit})` : "") });
@@ -116,21 +165,29 @@ function control(o) {  // one option's control, from its schema entry
     const num = make("input", { id: o.name + "_n", type: "number", min: lo, step, title: describe(o) });
     if (o.max !== null) num.max = o.max_open ? hi : o.max;
     num.setAttribute("aria-label", `${label.textContent} value`);
-    box.append(label, range, num);
+    box.append(label, range, num, errorLine(o));
     return [box];
   }
   if (o.kind === "switch") {
     const box = make("div", { className: "checks" });
     box.append(make("input", { id: o.name, type: "checkbox", title: describe(o) }), label);
-    return [box];
+    return [box, errorLine(o)];
   }
   if (o.kind === "choice") {
     const sel = make("select", { id: o.name, title: describe(o) });
     if (o.optional) sel.append(make("option", { value: "", textContent: "(off)" }));
     for (const v of o.choices) sel.append(make("option", { value: String(v), textContent: String(v) }));
-    return [label, sel];
+    return [label, sel, errorLine(o)];
   }
-  return [label, make("input", { id: o.name, type: "text", placeholder: c.placeholder || "", title: describe(o) })];
+  return [label, make("input", { id: o.name, type: "text", placeholder: c.placeholder || "", title: describe(o) }),
+          errorLine(o)];
+}
+
+function formatBits() {  // only the depths the format holds (TGA: 8; EXR: float, no choice)
+  const held = state.format_bits[$("format").value] || [];
+  for (const opt of $("bits").options) opt.disabled = !held.includes(Number(opt.value));
+  $("bits").disabled = held.length === 0;
+  if (held.length && !held.includes(Number($("bits").value))) $("bits").value = String(held[0]);
 }
 
 function setUp() {
@@ -149,6 +206,7 @@ function setUp() {
   for (const [id, name] of [["conv_to", "to"], ["conv_from", "source_y"], ["conv_bits", "bits"], ["conv_renorm", "renormalize"]])
     $(id).title = describe(conv[name]);
   fillSelect("format", state.formats, "png");
+  formatBits();
   fillSelect("mesh", state.meshes, "sphere");
   resetOptions();
 }
@@ -161,6 +219,7 @@ async function refresh() {
   const ctl = inflight = new AbortController();
   const n = ++seq;
   const t0 = performance.now();
+  busy(+1);
   try {
     const r = await api("/api/map.rgba?" + query({ view: `map-${CLIENT}`, seq: String(n) }), { signal: ctl.signal });
     if (r.status === 204 || ctl.signal.aborted) return;
@@ -173,14 +232,17 @@ async function refresh() {
       const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
       heightImage = await bitmap(h);
     }
-    say(`${mapImage.width}×${mapImage.height} map in ${Math.round(performance.now() - t0)} ms`);
     document.body.dataset.seq = String(n);
     await draw();
     document.body.dataset.painted = String(n);  // the map for request n is on screen
+    clearErrors();
+    say(`${mapImage.width}×${mapImage.height} map on screen ${Math.round(performance.now() - t0)} ms after the change`);
     document.dispatchEvent(new CustomEvent("painted", { detail: n }));
     updateCommand();
   } catch (e) {
-    if (e.name !== "AbortError") say(e.message, true);
+    if (e.name !== "AbortError") showError(e);
+  } finally {
+    busy(-1);
   }
 }
 
@@ -256,9 +318,9 @@ async function draw3d() {
   if (textureStale && mapImage) { viewer.setTexture("normal", mapImage); textureStale = false; }
   if (albedoFor !== $("image").value) await loadAlbedo();
   const c = $("gl");
-  const box = c.parentElement.getBoundingClientRect();
+  const box = $("gl_box").getBoundingClientRect();  // the canvas fills its box; its pixels follow the box
   const scale = moving ? 0.5 : 1;  // half resolution while the view moves, full when it stops
-  let w = Math.max(64, Math.floor(box.width * scale)), h = Math.max(64, Math.floor(box.width * 0.62 * scale));
+  let w = Math.max(64, Math.floor(box.width * scale)), h = Math.max(64, Math.floor(box.height * scale));
   if (window.studio.fixedSize) [w, h] = window.studio.fixedSize;
   if (c.width !== w || c.height !== h) { c.width = w; c.height = h; }
   const s = settings();
@@ -282,9 +344,11 @@ function lightingControls() {  // the sliders that mean something for the chosen
   $("metallic").disabled = $("roughness").disabled = !pbr;
 }
 
+let userMesh = null;  // the user's model (its payload), listed in the Mesh dropdown once loaded
+
 async function loadMesh(name) {
-  const r = await api(`/api/mesh/${name}`);
-  viewer.setMesh(await r.json());
+  if (name === "user" && userMesh) viewer.setMesh(userMesh);
+  else viewer.setMesh(await (await api(`/api/mesh/${name}`)).json());
   await draw();
 }
 
@@ -296,9 +360,17 @@ function setView(v) {
   $("flat_view").hidden = gl;
   $("wipe").hidden = v !== "lit";
   $("gl_controls").hidden = !gl;
+  $("stage").classList.toggle("gl", gl);
   if (v === "lit") { camera.azimuth = 0; camera.elevation = 0; camera.distance = 3.2; return loadMesh("plane"); }
   if (v === "3d") return loadMesh($("mesh").value);
   return v === "height" && !heightImage ? refresh() : draw();
+}
+
+function imageChosen() {  // a new source: its height is made again; only an upload can be removed
+  heightImage = null;
+  const im = state.images.find((i) => i.id === $("image").value);
+  $("remove_image").disabled = !(im && im.upload);
+  return refresh();
 }
 
 // ------------------------------------------------------------------ uploads (file, drop, paste)
@@ -309,8 +381,7 @@ async function upload(file) {
     const im = await r.json();
     await loadState(im.id);
     say(`loaded ${im.name}, ${im.width}×${im.height}`);
-    heightImage = null;
-    await refresh();
+    await imageChosen();
   } catch (e) { say(e.message, true); }
 }
 
@@ -328,7 +399,8 @@ async function convert() {
     a.href = URL.createObjectURL(await r.blob());
     a.download = name;
     a.click();
-    say(`saved ${name}`);
+    const warning = r.headers.get("x-normalkit-warning");
+    say(warning ? `saved ${name}; warning: ${warning}` : `saved ${name}`, !!warning);
   } catch (e) { say(e.message, true); }
 }
 
@@ -339,8 +411,17 @@ async function check(file) {
     const r = await api("/api/check?" + new URLSearchParams({ name: file.name }),
                         { method: "POST", body: file, headers: { "X-Normalkit-Token": TOKEN } });
     const rep = await r.json();
-    $("check_report").textContent = Object.entries(rep).map(([k, v]) => `${k}: ${JSON.stringify(v)}`).join("\n");
-  } catch (e) { $("check_report").textContent = e.message; }
+    const table = make("table");
+    for (const [k, v] of Object.entries(rep)) {
+      const row = table.insertRow();
+      row.insertCell().textContent = k.replaceAll("_", " ");
+      row.insertCell().textContent = typeof v === "number" ? String(Math.round(v * 1000) / 1000)
+        : typeof v === "object" && v !== null ? Object.entries(v).map(([a, b]) => `${a.replaceAll("_", " ")} ${typeof b === "number" ? Math.round(b * 1000) / 1000 : b}`).join(", ")
+        : String(v);
+    }
+    $("check_report").replaceChildren(table);
+    say(`checked ${file.name}`);
+  } catch (e) { $("check_report").textContent = e.message; say(e.message, true); }
 }
 
 // ------------------------------------------------------------------ events
@@ -352,10 +433,29 @@ function wire() {
       refresh();
     });
     if (isSlider(o)) $(o.name + "_n").addEventListener("input", () => { $(o.name).value = $(o.name + "_n").value; refresh(); });
+    $(o.name).addEventListener("change", record);
+    if (isSlider(o)) $(o.name + "_n").addEventListener("change", record);
   }
-  $("reset").addEventListener("click", () => { resetOptions(); refresh(); });
-  $("image").addEventListener("change", () => { heightImage = null; refresh(); });
-  $("file").addEventListener("change", () => $("file").files[0] && upload($("file").files[0]));
+  $("reset").addEventListener("click", () => { resetOptions(); record(); refresh(); });
+  document.addEventListener("keydown", (e) => {
+    if (!(e.ctrlKey || e.metaKey) || e.key.toLowerCase() !== "z") return;
+    if (e.target.matches && e.target.matches("textarea, input[type=text]")) return;  // the box's own undo
+    e.preventDefault();
+    if (e.shiftKey) redo(); else undo();
+  });
+  $("image").addEventListener("change", imageChosen);
+  $("remove_image").addEventListener("click", async () => {
+    try {
+      await api(`/api/images/${encodeURIComponent($("image").value)}`, { method: "DELETE" });
+      await loadState();
+      imageChosen();
+    } catch (e) { say(e.message, true); }
+  });
+  $("file").addEventListener("change", () => {  // emptied after: choosing the same file again is a change too
+    const f = $("file").files[0];
+    $("file").value = "";
+    if (f) upload(f);
+  });
   $("check_file").addEventListener("change", () => $("check_file").files[0] && check($("check_file").files[0]));
   document.addEventListener("dragover", (e) => e.preventDefault());
   document.addEventListener("drop", (e) => { e.preventDefault(); const f = e.dataTransfer.files[0]; if (f) upload(f); });
@@ -372,14 +472,21 @@ function wire() {
     const f = $("mesh_file").files[0];
     if (!f) return;
     try {
+      busy(+1);
       const r = await api("/api/mesh?" + new URLSearchParams({ name: f.name }),
                           { method: "POST", body: f, headers: { "X-Normalkit-Token": TOKEN } });
-      viewer.setMesh(await r.json());
-      await draw();
-      say(`${f.name}: tangents by MikkTSpace, as normalkit tangents computes them`);
-    } catch (e) { say(e.message, true); }
+      userMesh = await r.json();
+      let opt = [...$("mesh").options].find((o) => o.value === "user");
+      if (!opt) { opt = make("option", { value: "user" }); $("mesh").append(opt); }
+      opt.textContent = `${f.name} (your model)`;
+      $("mesh").value = "user";
+      if (view !== "3d") await setView("3d");
+      await loadMesh("user");
+      say(userMesh.tangents === "file" ? `${f.name}: its own tangents (from the file)`
+        : `${f.name}: tangents by MikkTSpace, as normalkit tangents computes them`);
+    } catch (e) { say(e.message, true); } finally { busy(-1); }
   });
-  $("format").addEventListener("input", updateCommand);
+  $("format").addEventListener("input", () => { formatBits(); updateCommand(); });
   $("bits").addEventListener("input", updateCommand);
   $("copy").addEventListener("click", () => navigator.clipboard?.writeText($("command").value));
   $("download").addEventListener("click", download);
@@ -396,9 +503,9 @@ function wire() {
       const o = JSON.parse(await $("load_preset").files[0].text());
       for (const x of OPTIONS) {
         if (!(x.name in o)) continue;
-        if (x.kind === "switch") $(x.name).checked = !!o[x.name]; else $(x.name).value = o[x.name];
-        if (isSlider(x)) $(x.name + "_n").value = $(x.name).value;
+        setValue(x, o[x.name]);
       }
+      record();
       refresh();
     } catch (e) { say(`preset: ${e.message}`, true); }
   });
@@ -462,6 +569,7 @@ async function download() {
   bar.hidden = false;
   bar.removeAttribute("value");
   try {
+    busy(+1);
     const r = await api("/api/download?" + q);
     const total = Number(r.headers.get("content-length")) || 0;
     const reader = r.body.getReader();
@@ -479,12 +587,12 @@ async function download() {
     a.download = name;
     a.click();
     say(`saved ${name}`);
-  } catch (e) { say(e.message, true); }
+  } catch (e) { showError(e, "bits"); } finally { busy(-1); }
   bar.hidden = true;
 }
 
 // For tests and for the curious: the camera, the settings of a frame, and a way to draw one.
-window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh };
+window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh, undo, redo };
 
 async function main() {
   await loadState();
@@ -495,8 +603,9 @@ async function main() {
     try { viewer.setEnvironment(await (await api("/api/environment")).json()); } catch (e) { say(`environment: ${e.message}`, true); }
   }
   lightingControls();
+  record();
   await setView("3d");
-  await refresh();
+  await imageChosen();
   document.body.dataset.ready = "1";
 }
 
