@@ -1,6 +1,8 @@
 """The studio's page in Debian's Chromium (SwiftShader WebGL2 on the CPU), measured where a person feels it:
 
 - a control change to the new map painted, for a 1024² source (2D map view) and a 4096² source;
+- a 2 s Strength drag on the 4096² source: the first reduced preview, how many were painted, and the full map
+  after the drag stops;
 - upload of a 4096² PNG to its first preview painted;
 - the 3D view orbiting a 65,024-triangle sphere with a normal map at 1280x720, full resolution and at the half
   resolution the page uses while the view moves, beside three.js (npm `three`, MeshStandardMaterial with the
@@ -41,6 +43,32 @@ LATENCY = """async ([values]) => {
     out.push(performance.now() - t0);
   }
   return out;
+}"""
+
+DRAG = """async ([steps]) => {
+  // a Strength drag: one input event per frame (16 ms) for steps frames, as a mouse drag sends them
+  const el = document.getElementById('strength');
+  const paints = [];
+  const f = () => paints.push([performance.now(), document.body.dataset.reduced === '1']);
+  document.addEventListener('painted', f);
+  const handler = [];
+  const t0 = performance.now();
+  for (let i = 0; i < steps; i++) {
+    el.value = String(6 + i * 0.2);
+    const t = performance.now(); el.dispatchEvent(new Event('input')); handler.push(performance.now() - t);
+    await new Promise((r) => setTimeout(r, 16));
+  }
+  const stop = performance.now();
+  await new Promise((ok) => {
+    const g = () => {
+      if (document.body.dataset.reduced === '0') { document.removeEventListener('painted', g); ok(); }
+    };
+    document.addEventListener('painted', g);
+  });
+  document.removeEventListener('painted', f);
+  const reduced = paints.filter((p) => p[1] && p[0] <= stop + 1000);
+  return { first: reduced.length ? reduced[0][0] - t0 : null, full: paints[paints.length - 1][0] - stop,
+           reducedPaints: reduced.length, inputs: steps, maxHandler: Math.max(...handler) };
 }"""
 
 ORBIT = """async ([frames, half]) => {
@@ -126,6 +154,7 @@ def main() -> None:
             page.dispatch_event("#image", "change")
             page.wait_for_timeout(3000)
             lat4k = page.evaluate(LATENCY, [[6 + i * 0.37 for i in range(10)]])
+            drag = page.evaluate(DRAG, [120])  # 2 s of a Strength drag on the 4096² source
             painted = int(page.evaluate("document.body.dataset.painted"))
             t = page.evaluate("performance.now()")
             page.set_input_files("#file", str(src4k))
@@ -163,6 +192,9 @@ def main() -> None:
           f"p90 {q(lat1k, 9):.0f} ms ({len(lat1k)} changes)")
     print(f"control change -> map painted, 4096² source: p50 {statistics.median(lat4k):.0f} ms, "
           f"p90 {q(lat4k, 9):.0f} ms ({len(lat4k)} changes)")
+    print(f"2 s Strength drag on the 4096² source ({drag['inputs']} input events, one per 16 ms): first reduced "
+          f"preview painted {drag['first']:.0f} ms after the drag began, {drag['reducedPaints']} reduced paints, "
+          f"full map {drag['full']:.0f} ms after the drag stopped; longest input handler {drag['maxHandler']:.1f} ms")
     print(f"upload of a 4096² PNG -> first map painted: {first:.0f} ms")
     print(f"3D orbit, 65,024-triangle sphere with a normal map: ours {ours_full:.1f} fps at 1280x720, "
           f"{ours_half:.1f} fps at 640x360 while moving; three.js MeshStandardMaterial {three:.1f} fps at 1280x720 "

@@ -606,3 +606,24 @@ def test_the_same_upload_twice_is_one_image_and_an_upload_can_be_removed(page, t
                            timeout=30_000)
     assert page.is_disabled("#remove_image")  # the command line's image is not an upload
     assert page.problems == []
+
+
+def test_a_slider_moving_on_a_large_image_paints_a_reduced_preview_then_the_full_map(page, tmp_path):
+    """Live at production sizes: while a slider moves, the map on screen is a reduced preview (every k-th texel),
+    laid out at the full map's size; when it stops, the full-resolution map replaces it."""
+    big = write_image(tmp_path / "big.png", np.round(periodic_height(2048, seed=3) * 255).astype(np.uint8))
+    before = int(page.evaluate("document.body.dataset.painted || 0"))
+    page.set_input_files("#file", str(big))
+    _painted(page, before)
+    page.click("button[data-view='map']")
+    before = int(page.evaluate("document.body.dataset.painted || 0"))
+    page.evaluate("""() => { const el = document.getElementById('strength'); el.value = '20';
+        el.dispatchEvent(new Event('input')); }""")
+    page.wait_for_function(f"Number(document.body.dataset.painted || 0) > {before} && "
+                           "document.body.dataset.reduced === '1'", timeout=30_000)
+    assert "reduced preview (512×512)" in page.inner_text("#message")
+    assert "2048×2048 texels" in page.inner_text("#flat_caption")  # laid out as the full map
+    page.wait_for_function("document.body.dataset.reduced === '0'", timeout=60_000)
+    assert page.inner_text("#message").startswith("2048×2048 map on screen")
+    page.wait_for_function("document.getElementById('command').value.includes('--strength 20')", timeout=30_000)
+    assert page.problems == []

@@ -214,21 +214,44 @@ function setUp() {
 // ------------------------------------------------------------------ the map, from the server
 async function bitmap(r) { return createImageBitmap(await r.blob(), { colorSpaceConversion: "none", premultiplyAlpha: "none" }); }
 
-async function refresh() {
+// Live at production sizes: while a slider moves, a reduced preview (every k-th texel, at most LIVE_MAX on a side:
+// the server scales slopes and blur so it looks like the full map) is painted at the full map's size; the full
+// map follows when the slider has been still for FULL_AFTER_MS. Only the newest request is alive.
+const LIVE_MAX = 512, FULL_AFTER_MS = 200;
+let fullTimer = null;
+let reduced = false;  // the map on screen is a reduced preview
+
+function sourceSize() {
+  const im = state && state.images.find((i) => i.id === $("image").value);
+  return im ? [im.width, im.height] : null;
+}
+
+function refreshLive() {
+  clearTimeout(fullTimer);
+  const size = sourceSize();
+  if (!size || Math.max(...size) <= 2 * LIVE_MAX) return refresh();  // small: the full map is as quick
+  fullTimer = setTimeout(() => refresh(), FULL_AFTER_MS);
+  return refresh({ max: String(LIVE_MAX) });
+}
+
+async function refresh(extra = {}) {
+  if (!extra.max) clearTimeout(fullTimer);
   if (inflight) inflight.abort();  // the newest value wins: the old request is dropped here and on the server
   const ctl = inflight = new AbortController();
   const n = ++seq;
   const t0 = performance.now();
   busy(+1);
   try {
-    const r = await api("/api/map.rgba?" + query({ view: `map-${CLIENT}`, seq: String(n) }), { signal: ctl.signal });
+    const r = await api("/api/map.rgba?" + query({ view: `map-${CLIENT}`, seq: String(n), ...extra }),
+                        { signal: ctl.signal });
     if (r.status === 204 || ctl.signal.aborted) return;
     const w = Number(r.headers.get("x-normalkit-width")), h = Number(r.headers.get("x-normalkit-height"));
     const pixels = new ImageData(new Uint8ClampedArray(await r.arrayBuffer()), w, h);
     if (ctl.signal.aborted) return;
     mapImage = await createImageBitmap(pixels, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
+    reduced = !!extra.max;
     textureStale = true;
-    if (view === "height") {
+    if (view === "height" && !reduced) {
       const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
       heightImage = await bitmap(h);
     }
@@ -236,9 +259,12 @@ async function refresh() {
     await draw();
     document.body.dataset.painted = String(n);  // the map for request n is on screen
     clearErrors();
-    say(`${mapImage.width}×${mapImage.height} map on screen ${Math.round(performance.now() - t0)} ms after the change`);
+    const ms = Math.round(performance.now() - t0);
+    say(reduced ? `reduced preview (${mapImage.width}×${mapImage.height}) on screen ${ms} ms after the change; the full map follows`
+                : `${mapImage.width}×${mapImage.height} map on screen ${ms} ms after the change`);
+    document.body.dataset.reduced = reduced ? "1" : "0";
     document.dispatchEvent(new CustomEvent("painted", { detail: n }));
-    updateCommand();
+    if (!reduced) updateCommand();
   } catch (e) {
     if (e.name !== "AbortError") showError(e);
   } finally {
@@ -277,15 +303,16 @@ function draw2d() {
   ctx.fillStyle = "#1b1b1f";
   ctx.fillRect(0, 0, c.width, c.height);
   const tiles = view === "tile" ? 3 : 1;
-  const fit = Math.min(c.width / (img.width * tiles), c.height / (img.height * tiles));
+  const [iw, ih] = (view !== "height" && reduced && sourceSize()) || [img.width, img.height];  // a reduced preview fills the full map's place
+  const fit = Math.min(c.width / (iw * tiles), c.height / (ih * tiles));
   const s = zoom.scale || fit;
-  const w = img.width * s, h = img.height * s;
+  const w = iw * s, h = ih * s;
   const x0 = (c.width - w * tiles) / 2 + zoom.x, y0 = (c.height - h * tiles) / 2 + zoom.y;
   for (let i = 0; i < tiles; i++) for (let j = 0; j < tiles; j++) ctx.drawImage(img, x0 + i * w, y0 + j * h, w, h);
   $("zoom_v").textContent = `${(s * 100).toFixed(s < 1 ? 1 : 0)} %`;
   const what = { map: "The normal map as stored (RGB = XYZ · 0.5 + 0.5)", height: "The height the map is made from",
                  tile: "The map tiled 3×3: seams show where the edges do not match" }[view];
-  $("flat_caption").textContent = `${what}; ${img.width}×${img.height} texels.`;
+  $("flat_caption").textContent = `${what}; ${iw}×${ih} texels` + (iw !== img.width ? ` (a ${img.width}×${img.height} preview while the control moves).` : ".");
 }
 
 // ------------------------------------------------------------------ 3D and the lit plane (WebGL2)
@@ -430,7 +457,7 @@ function wire() {
     $(o.name).addEventListener("input", () => {
       if (isSlider(o)) $(o.name + "_n").value = $(o.name).value;
       if (o.name === "y") draw();  // the 3D view reads the map in its convention
-      refresh();
+      if (isSlider(o)) refreshLive(); else refresh();
     });
     if (isSlider(o)) $(o.name + "_n").addEventListener("input", () => { $(o.name).value = $(o.name + "_n").value; refresh(); });
     $(o.name).addEventListener("change", record);
@@ -515,7 +542,8 @@ function wire() {
     e.preventDefault();
     const img = mapImage; if (!img) return;
     const c = $("flat");
-    const fit = Math.min(c.width / img.width, c.height / img.height);
+    const [iw, ih] = sourceSize() || [img.width, img.height];
+    const fit = Math.min(c.width / iw, c.height / ih);
     zoom.scale = Math.min(32, Math.max(0.05, (zoom.scale || fit) * (e.deltaY < 0 ? 1.25 : 0.8)));
     draw2d();
   }, { passive: false });
