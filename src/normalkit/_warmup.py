@@ -31,6 +31,9 @@ def warm_up(log: IO[str] | None = None) -> float:
     normals_from_height(np.zeros((8, 8), np.float32), scales="fine")
     normals_from_height(np.zeros((8, 8), np.uint8), bits=8, dither=True)
     encode(np.zeros((2, 2, 3), np.float32), bits=8)
+    from .generate.surface import ambient_occlusion
+
+    ambient_occlusion(np.zeros((4, 4), np.float32), strength=1.0, radius=2, directions=4)
     encode(np.zeros((2, 2, 3), np.float32), bits=16)
 
     from .mesh import uv_sphere

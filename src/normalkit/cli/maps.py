@@ -50,7 +50,15 @@ def run_many(command: str, args: argparse.Namespace, out: IO[str], err: IO[str],
 
 # ---------------------------------------------------------------- subcommands
 def cmd_generate(args, out: IO[str], err: IO[str]) -> int:
-    return run_many("generate", args, out, err, name="{stem}_normal", kernels=_generate_kernels)
+    from ..batch.plan import expand_inputs, is_folder_output
+    from ..ops.maps import SURFACE_MAPS
+
+    also = {name: getattr(args, f"{name}_out") for name in SURFACE_MAPS if getattr(args, f"{name}_out")}
+    if also and is_folder_output(args.output, expand_inputs(args.inputs)):
+        first = next(iter(also))
+        raise NormalkitError(f"--{first}: names one file, so it goes with one input and -o FILE (not a folder batch)")
+    extra: dict[str, Any] = {"also": also} if also else {}
+    return run_many("generate", args, out, err, name="{stem}_normal", kernels=_generate_kernels, **extra)
 
 
 def cmd_convert(args, out: IO[str], err: IO[str]) -> int:
@@ -129,6 +137,7 @@ def cmd_encode(args, out: IO[str], err: IO[str]) -> int:
 GENERATE_EXAMPLES = """examples:
   normalkit generate rocks_height.png -o rocks_n.png
   normalkit generate photo.jpg -o photo_n.png --strength 12 --blur 1 --detail medium
+  normalkit generate photo.jpg -o n.png --height h.png --ao ao.png --curvature c.png   # the same relief
   normalkit generate 'textures/*.png' -o out/     # a batch: the folder is made, names are <stem>_normal.png
 """
 FOLDER_OUTPUT = "output file; a folder (made if missing) when it ends with / or for several inputs"
@@ -147,6 +156,10 @@ def add_parsers(sub) -> None:
     g.add_argument("inputs", nargs="+", metavar="INPUT", help="image file(s) or glob pattern(s)")
     g.add_argument("-o", "--output", required=True, help=FOLDER_OUTPUT)
     add_options(g, OPERATIONS["generate"].options)
+    from ..ops.maps import SURFACE_MAPS
+
+    for name, what in SURFACE_MAPS.items():  # outputs, as -o is: not options of the map
+        g.add_argument(f"--{name}", dest=f"{name}_out", metavar="FILE", help=f"also write {what}")
     g.add_argument("--ext", default=".png", help="output suffix in batch mode")
     force_option(g)
     add_batch_options(g)

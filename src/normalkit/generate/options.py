@@ -64,6 +64,21 @@ class GenerateOptions(Options):
                           control={"label": "Dither 8-bit output"})
     bits: int = option(8, "integer output depth", choices=(8, 16), control={"label": "Bits", "panel": "download"})
     compression: int = option(1, "PNG deflate level (0 stores, 1 fast, 9 small)", lo=0, hi=9, metavar="LEVEL")
+    # the maps beside the normal map (--height, --ao, --curvature: generate/surface.py), of the same relief
+    ao_radius: int = option(16, "ambient occlusion: how far a texel looks for its horizon", lo=1, hi=1024,
+                            unit="texels", metavar="TEXELS",
+                            control={"widget": _SLIDER, "max": 128, "step": 1, "label": "AO radius", "panel": "maps"})
+    ao_directions: int = option(16, "ambient occlusion: horizon directions per texel", lo=4, hi=256, metavar="N",
+                                control={"widget": _SLIDER, "min": 4, "max": 64, "step": 1, "label": "AO directions",
+                                         "panel": "maps"})
+    curvature_radius: float = option(8.0, "curvature: the bump radius written as full white (mid-grey is flat)",
+                                     lo=0, lo_open=True, unit="texels", metavar="TEXELS",
+                                     control={"widget": _SLIDER, "min": 0.5, "max": 64, "step": 0.5,
+                                              "label": "Curvature radius", "panel": "maps"})
+    curvature_blur: float = option(1.0, "curvature: Gaussian smoothing of the relief first (8-bit terraces)", lo=0,
+                                   hi=64, unit="texels", metavar="SIGMA",
+                                   control={"widget": _SLIDER, "max": 8, "step": 0.1, "label": "Curvature smoothing",
+                                            "panel": "maps"})
 
     @property
     def weights(self) -> str | tuple[float, ...] | None:

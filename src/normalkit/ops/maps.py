@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -129,10 +130,73 @@ def _preload(bits: int | None) -> None:
     preload(bits=bits)
 
 
+#: The maps ``generate`` can write beside the normal map (``also=``), by name: what each is, and its suffixes
+SURFACE_MAPS = {
+    "height": "the height the map is made from: 16-bit [0, 1] (.png/.tif), texel units (.exr/.npy)",
+    "ao": "ambient occlusion of the same relief (horizon-based; --ao-radius, --ao-directions): 1 is open sky",
+    "curvature": "convexity of the same relief: mid-grey flat, white a bump of --curvature-radius texels",
+}
+
+
+def _surface_outputs(also: Mapping[str, PathLike] | None, dst: Path, overwrite: bool) -> dict[str, Path]:
+    """The extra outputs, checked before any work: known names, writable, none the same file as another."""
+    from ..io import COMPRESSED_SUFFIXES, WRITE_SUFFIXES
+
+    out: dict[str, Path] = {}
+    seen = {os.path.realpath(dst): "-o"}
+    for name, path in (also or {}).items():
+        if path in (None, ""):
+            continue
+        if name not in SURFACE_MAPS:
+            raise NormalkitError(f"{name}: not a map generate writes; expected one of {', '.join(SURFACE_MAPS)}",
+                                 option=name)
+        suffixes = HEIGHT_SUFFIXES if name == "height" else tuple(x for x in WRITE_SUFFIXES
+                                                                   if x not in COMPRESSED_SUFFIXES)
+        flag = f"--{name}"  # an output, named as the command line spells it (as -o is)
+        p = check_output(path, suffixes=suffixes, overwrite=overwrite, option=flag)
+        real = os.path.realpath(p)
+        if real in seen:
+            raise NormalkitError(f"{flag} {p}: the same file as {seen[real]}", option=flag, file=str(p))
+        seen[real] = flag
+        out[name] = p
+    return out
+
+
+def _surface_pixels(name: str, suffix: str, unit_height: Any, options: GenerateOptions) -> tuple[Any, dict]:
+    """One extra map's pixels for its file type, and the metadata that says how to read them."""
+    import numpy as np
+
+    from ..generate.surface import ambient_occlusion, curvature_map
+
+    o = options
+    floats = suffix in (".exr", ".npy")
+    if name == "height":
+        meta = {"normalkit:height": f"texel units = {o.strength:g} * value" if not floats else "texel units"}
+        if floats:
+            return (unit_height * np.float32(o.strength)).astype(np.float32), meta
+        return np.round(np.clip(unit_height, 0, 1) * 65535).astype(np.uint16), meta
+    if name == "ao":
+        value = ambient_occlusion(unit_height, strength=o.strength, radius=o.ao_radius, directions=o.ao_directions,
+                                  edges=o.edges)
+        meta = {"normalkit:ao": f"radius {o.ao_radius} texels, {o.ao_directions} directions, 1 = open sky"}
+    else:
+        c = curvature_map(unit_height, strength=o.strength, radius=o.curvature_radius, blur=o.curvature_blur,
+                          edges=o.edges)
+        meta = {"normalkit:curvature": f"convexity * {o.curvature_radius:g} texels (smoothed {o.curvature_blur:g})"
+                                       + ("" if floats else ", stored as 0.5 + 0.5 * clip(value, -1, 1)")}
+        value = c if floats else 0.5 + 0.5 * np.clip(c, -1, 1)
+    if floats:
+        return value.astype(np.float32), meta
+    top = 65535 if o.bits == 16 and suffix != ".tga" else 255
+    return np.round(np.clip(value, 0, 1) * top).astype(np.uint16 if top > 255 else np.uint8), meta
+
+
 def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAULTS, *,  # noqa: A002
-             overwrite: bool = False) -> Result:
+             overwrite: bool = False, also: Mapping[str, PathLike] | None = None) -> Result:
     """Make a tangent-space normal map of an image used as height and write it to ``output`` (the suffix picks
     the format: .png/.tga/.tif integers of ``options.bits``, .exr/.npy float, .dds/.ktx2 BC5 with mips).
+    ``also`` writes maps of the same relief beside it (:data:`SURFACE_MAPS`: ``{"ao": "ao.png"}``); every
+    output is checked before the work, and a failure leaves none of them.
 
     Examples
     --------
@@ -152,9 +216,12 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
     """
     import threading
 
+    import numpy as np
+
     from ..io import COMPRESSED_SUFFIXES, FLOAT_SUFFIXES, WRITE_SUFFIXES, convention_meta, read_image, write_image
 
     dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
+    extra = _surface_outputs(also, dst, overwrite)
     suffix = dst.suffix.lower()
     compressed = suffix in COMPRESSED_SUFFIXES  # encoded from the float vectors
     integer = suffix not in FLOAT_SUFFIXES and not compressed  # quantised in the same pass
@@ -168,15 +235,31 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
         height = height_for(image.pixels, options)
         del image  # a 16384² RGB image is 0.8 GB: free it before the normals are made
         normals = normals_for(height, options, bits=bits, y="opengl" if compressed else None)
-        del height
-    if compressed:  # the writer stores the convention (one flip, at the edge)
-        from ..io import write_normal_map
+        if extra:
+            from ..generate.height import to_unit_float
 
-        path = write_normal_map(dst, normals, y=options.y, overwrite=overwrite)
-    else:
-        path = write_image(dst, normals, compression=options.compression, meta=convention_meta(options.y),
-                           overwrite=overwrite)
-    return Result(outputs=[Path(path)], summary=f"wrote {path}")
+            unit = to_unit_float(np.asarray(height))
+            surfaces = {name: _surface_pixels(name, p.suffix.lower(), unit, options) for name, p in extra.items()}
+            del unit
+        del height
+    written: list[Path] = []
+    try:
+        if compressed:  # the writer stores the convention (one flip, at the edge)
+            from ..io import write_normal_map
+
+            written.append(Path(write_normal_map(dst, normals, y=options.y, overwrite=overwrite)))
+        else:
+            written.append(Path(write_image(dst, normals, compression=options.compression,
+                                            meta=convention_meta(options.y), overwrite=overwrite)))
+        for name, p in extra.items():
+            pixels, meta = surfaces[name]
+            written.append(Path(write_image(p, pixels, compression=options.compression, meta=meta,
+                                            overwrite=overwrite)))
+    except BaseException:  # all of them or none (an interrupt included)
+        for p in written:
+            p.unlink(missing_ok=True)
+        raise
+    return Result(outputs=written, summary="wrote " + ", ".join(map(str, written)))
 
 
 # ---------------------------------------------------------------- convert, check, blend

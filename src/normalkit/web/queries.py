@@ -13,7 +13,7 @@ from ..errors import NormalkitError
 from ..generate.options import GenerateOptions
 from ..ops.maps import CheckOptions, ConvertOptions
 from ..options import declarations, query_model
-from .session import FORMATS
+from .session import FORMATS, MAPS
 
 PREVIEW_SIZES = (256, 512, 1024, 2048, 4096, 8192, 16384)
 _SHORT: dict[str, Any] = {"max_length": 200, "pattern": r"^[\x20-\x7e]*$"}
@@ -25,6 +25,7 @@ MapQuery: Any = query_model(GenerateOptions, name="MapQuery", extra={
     "seq": (int | None, Field(None, ge=0, description="the preview's sequence number in its view")),
     "max": (int | None, Field(None, description=f"reduced preview: longest side, one of {PREVIEW_SIZES}")),
     "format": (str, Field("png", description=f"download format: {', '.join(FORMATS)}", **_SHORT)),
+    "map": (str, Field("normal", description=f"which map a download holds: {', '.join(MAPS)}", **_SHORT)),
 })
 ConvertQuery: Any = query_model(ConvertOptions, name="ConvertQuery", extra={
     "name": (str, Field("map.png", description="the uploaded file's name", **_SHORT))})

@@ -134,12 +134,28 @@ class Session:
 
 
 # ---------------------------------------------------------------- maps, as the command makes them
-def command_line(entry: Entry, options: GenerateOptions, fmt: str = "png") -> str:
-    """The command that writes what the download holds."""
+#: What a download can hold: the normal map, or one of the maps ``generate`` writes beside it
+MAPS = ("normal", "height", "ao", "curvature")
+
+
+def _names(entry: Entry, fmt: str, map_: str) -> tuple[str, str]:
+    """(the normal map's file name, the downloaded file's name)."""
+    if fmt not in FORMATS:
+        raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt[:20]!r}", option="format")
+    if map_ not in MAPS:
+        raise NormalkitError(f"map: expected one of {', '.join(MAPS)}, got {map_[:20]!r}", option="map")
+    stem = Path(entry.name).stem
+    normal = f"{stem}_normal{FORMATS[fmt] if map_ == 'normal' else '.png'}"
+    return normal, f"{stem}_{map_}{FORMATS[fmt]}"
+
+
+def command_line(entry: Entry, options: GenerateOptions, fmt: str = "png", map_: str = "normal") -> str:
+    """The command that writes what the download holds (another map: beside the normal map, as --ao FILE)."""
     import shlex
 
-    out = f"{Path(entry.name).stem}_normal{FORMATS.get(fmt, '.png')}"
-    return shlex.join(["normalkit", "generate", entry.name, "-o", out, *options.command_words()])
+    normal, name = _names(entry, fmt, map_)
+    extra = [] if map_ == "normal" else [f"--{map_}", name]
+    return shlex.join(["normalkit", "generate", entry.name, "-o", normal, *extra, *options.command_words()])
 
 
 def normals(entry: Entry, options: GenerateOptions = DEFAULTS, *, max_size: int | None = None,
@@ -171,19 +187,17 @@ def normals(entry: Entry, options: GenerateOptions = DEFAULTS, *, max_size: int 
     return normals_for(height, o, bits=bits, out=out)
 
 
-def download(entry: Entry, options: GenerateOptions, fmt: str) -> tuple[bytes, str]:
-    """(file bytes, file name): what ``normalkit generate`` writes for this image and these options, made by
-    the same operation on the image's own file."""
+def download(entry: Entry, options: GenerateOptions, fmt: str, map_: str = "normal") -> tuple[bytes, str]:
+    """(file bytes, file name): what ``normalkit generate`` writes for this image and these options (the normal
+    map, or the map ``--ao`` etc. writes beside it), made by the same operation on the image's own file."""
     from ..ops import generate
 
-    if fmt not in FORMATS:
-        raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt[:20]!r}", option="format")
-    name = f"{Path(entry.name).stem}_normal{FORMATS[fmt]}"
+    normal, name = _names(entry, fmt, map_)
     with tempfile.TemporaryDirectory(prefix="normalkit-dl-") as tmp:
-        out = Path(tmp) / name
+        out, wanted = Path(tmp) / normal, Path(tmp) / name
         try:
-            generate(entry.path, out, options)
+            generate(entry.path, out, options, also=None if map_ == "normal" else {map_: wanted})
         except NormalkitError as exc:  # the paths as the page knows them: never a server path
-            text = str(exc).replace(str(out), name).replace(str(entry.path), entry.name)
+            text = str(exc).replace(str(wanted), name).replace(str(out), normal).replace(str(entry.path), entry.name)
             raise NormalkitError(text, option=exc.option) from None
-        return out.read_bytes(), name
+        return wanted.read_bytes(), name

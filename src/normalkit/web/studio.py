@@ -44,10 +44,12 @@ class Refused(Exception):
         self.status = status
 
 
-def map_cost(shape: tuple[int, ...], options: Any, max_size: int | None = None) -> tuple[float, int]:
+def map_cost(shape: tuple[int, ...], options: Any, max_size: int | None = None,
+             surface: str = "normal") -> tuple[float, int]:
     """(multiply-adds, bytes) of one map of an image of this shape: the texels computed (a reduced preview
     computes every k-th, its blur scaled by 1/k, as :func:`normalkit.web.session.normals` does) times the taps
-    of the derivative kernel and of each Gaussian (scipy's, truncated at 4 sigma, two passes)."""
+    of the derivative kernel and of each Gaussian (scipy's, truncated at 4 sigma, two passes), and of the
+    ``surface`` map beside it (ao: radius x directions samples)."""
     import math
 
     from ..generate.normals import _weights, band_sigma
@@ -62,7 +64,12 @@ def map_cost(shape: tuple[int, ...], options: Any, max_size: int | None = None) 
     taps = 32 + gaussian(min(options.blur, max(h, w)) / step)  # a wider blur is the operation's to refuse
     weights = _weights(options.weights)
     taps += sum(gaussian(band_sigma(i)) + 25 for i, wgt in enumerate(weights) if wgt and len(weights) > 1)
-    return float(texels) * taps, texels * (BYTES_PER_TEXEL + 8 * (len(weights) > 1))
+    if surface == "ao":  # a bilinear sample (about 12 operations) per step and direction
+        taps += 12 * options.ao_radius * options.ao_directions
+    elif surface in ("height", "curvature"):
+        taps += 40
+    extra = 0 if surface == "normal" else 24  # the float64 relief the surface maps are made from
+    return float(texels) * taps, texels * (BYTES_PER_TEXEL + 8 * (len(weights) > 1) + extra)
 
 
 class Studio:

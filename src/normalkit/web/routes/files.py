@@ -10,7 +10,7 @@ from fastapi.responses import Response
 from ...errors import NormalkitError
 from ...generate.options import GenerateOptions
 from ...io.images import INTEGER_BITS
-from ...ops.maps import CheckOptions, ConvertOptions
+from ...ops.maps import HEIGHT_SUFFIXES, CheckOptions, ConvertOptions
 from ...options import from_model, schema
 from .. import session as S
 from ..queries import CheckQ, ConvertQ
@@ -29,7 +29,9 @@ def state(st: StudioDep):
                "upload": e.upload} for e in st.session.images.values()]
     return {"images": images, "options": schema(GenerateOptions), "convert": schema(ConvertOptions),
             "formats": list(S.FORMATS), "meshes": list(MESHES),
-            "format_bits": {f: list(INTEGER_BITS.get(suffix, ())) for f, suffix in S.FORMATS.items()}}
+            "format_bits": {f: list(INTEGER_BITS.get(suffix, ())) for f, suffix in S.FORMATS.items()},
+            "maps": {m: [f for f, suffix in S.FORMATS.items() if m != "height" or suffix in HEIGHT_SUFFIXES]
+                     for m in S.MAPS}}
 
 
 @router.get("/api/environment")

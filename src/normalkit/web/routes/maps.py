@@ -9,6 +9,7 @@ import numpy as np
 from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
+from ...errors import NormalkitError
 from ...generate.options import GenerateOptions
 from ...options import from_model
 from .. import session as S
@@ -95,8 +96,8 @@ def albedo_png(st: StudioDep, image: Annotated[str, Query(max_length=200)] = "")
 def download(st: StudioDep, q: Q):
     """The file ``normalkit generate`` writes for these options (byte for byte), named <stem>_normal.<ext>."""
     entry, options = st.session.get(q.image), from_model(GenerateOptions, q)
-    with st.bounded(*map_cost(entry.pixels.shape, options), what="download"):
-        data, name = S.download(entry, options, q.format)
+    with st.bounded(*map_cost(entry.pixels.shape, options, surface=q.map), what="download"):
+        data, name = S.download(entry, options, q.format, q.map)
     return Response(data, media_type=MEDIA[q.format],
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})
 
@@ -104,4 +105,25 @@ def download(st: StudioDep, q: Q):
 @router.get("/api/command")
 def command(st: StudioDep, q: Q):
     """The equivalent command line."""
-    return {"command": S.command_line(st.session.get(q.image), from_model(GenerateOptions, q), q.format)}
+    return {"command": S.command_line(st.session.get(q.image), from_model(GenerateOptions, q), q.format, q.map)}
+
+
+@router.get("/api/surface.png")
+def surface_png(st: StudioDep, q: Q):
+    """A map of the same relief as the normal map, for the page's views: ``map`` height, ao or curvature, as
+    8-bit grey (the download holds the file the command writes)."""
+    from ...generate.height import to_unit_float
+    from ...ops.maps import _surface_pixels, height_for
+
+    if q.map not in S.MAPS or q.map == "normal":
+        raise NormalkitError(f"map: expected one of {', '.join(S.MAPS[1:])}, got {q.map[:20]!r}", option="map")
+    options = from_model(GenerateOptions, q).replace(bits=8)
+    if st.superseded(q.view, q.seq):
+        return Response(status_code=204)
+    entry = st.session.get(q.image)
+    with st.bounded(*map_cost(entry.pixels.shape, options, surface=q.map), what=q.map), st.cores_shared():
+        unit = to_unit_float(np.asarray(height_for(entry.pixels, options)))
+        pixels, _ = _surface_pixels(q.map, ".png", unit, options)
+        if pixels.dtype != np.uint8:  # the height is 16-bit in its file
+            pixels = (pixels >> 8).astype(np.uint8)
+        return png(pixels)

@@ -14,6 +14,7 @@ const CLIENT = Math.random().toString(36).slice(2, 12);  // this page's own sequ
 let inflight = null;    // AbortController of the newest map request
 let mapImage = null;    // ImageBitmap of the current map (full resolution)
 let heightImage = null;
+const surfaces = { ao: null, curvature: null };  // the AO and curvature views' images (made for their tab)
 let textureStale = true;  // the GL texture is made from mapImage when a GL view draws (not on every 2D change)
 let albedoImage = null;
 let view = "3d";
@@ -183,8 +184,12 @@ function control(o) {  // one option's control, from its schema entry
           errorLine(o)];
 }
 
-function formatBits() {  // only the depths the format holds (TGA: 8; EXR: float, no choice)
-  const held = state.format_bits[$("format").value] || [];
+function formatBits() {  // only the formats the map can be (height: no TGA), the depths the format holds (TGA: 8)
+  const formats = state.maps[$("map").value] || state.formats;
+  for (const opt of $("format").options) opt.disabled = !formats.includes(opt.value);
+  if (!formats.includes($("format").value)) $("format").value = formats[0];
+  // a height file is 16-bit (or float) whatever Bits says: no depth to choose for it
+  const held = $("map").value === "height" ? [] : state.format_bits[$("format").value] || [];
   for (const opt of $("bits").options) opt.disabled = !held.includes(Number(opt.value));
   $("bits").disabled = held.length === 0;
   if (held.length && !held.includes(Number($("bits").value))) $("bits").value = String(held[0]);
@@ -193,8 +198,9 @@ function formatBits() {  // only the depths the format holds (TGA: 8; EXR: float
 function setUp() {
   const box = $("generate_controls");
   box.replaceChildren();
-  OPTIONS = state.options.filter((o) => o.control && !o.control.panel);
-  for (const o of OPTIONS) box.append(...control(o));
+  OPTIONS = state.options.filter((o) => o.control && (!o.control.panel || o.control.panel === "maps"));
+  $("maps_controls").replaceChildren();
+  for (const o of OPTIONS) (o.control.panel === "maps" ? $("maps_controls") : box).append(...control(o));
   for (const o of state.options.filter((x) => x.control && x.control.panel === "download")) {
     fillSelect(o.name, o.choices, o.default);  // the Export panel's own (bits)
     $(o.name).title = describe(o);
@@ -206,6 +212,7 @@ function setUp() {
   for (const [id, name] of [["conv_to", "to"], ["conv_from", "source_y"], ["conv_bits", "bits"], ["conv_renorm", "renormalize"]])
     $(id).title = describe(conv[name]);
   fillSelect("format", state.formats, "png");
+  fillSelect("map", Object.keys(state.maps), "normal");
   formatBits();
   fillSelect("mesh", state.meshes, "sphere");
   resetOptions();
@@ -255,6 +262,11 @@ async function refresh(extra = {}) {
       const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
       heightImage = await bitmap(h);
     }
+    surfaces.ao = surfaces.curvature = null;  // made again when their tab shows
+    if (view in surfaces && !reduced) {
+      const r2 = await api("/api/surface.png?" + query({ map: view }), { signal: ctl.signal });
+      surfaces[view] = await bitmap(r2);
+    }
     document.body.dataset.seq = String(n);
     await draw();
     document.body.dataset.painted = String(n);  // the map for request n is on screen
@@ -285,7 +297,7 @@ async function loadAlbedo() {
 
 async function updateCommand() {
   try {
-    const r = await api("/api/command?" + query({ format: $("format").value, bits: $("bits").value }));
+    const r = await api("/api/command?" + query({ format: $("format").value, bits: $("bits").value, map: $("map").value }));
     $("command").value = (await r.json()).command;
   } catch (e) { $("command").value = e.message; }
 }
@@ -293,7 +305,7 @@ async function updateCommand() {
 // ------------------------------------------------------------------ 2D views: map, height, tiling (zoom, pan)
 function draw2d() {
   const c = $("flat");
-  const img = view === "height" ? heightImage : mapImage;
+  const img = view === "height" ? heightImage : view in surfaces ? surfaces[view] : mapImage;
   if (!img) return;
   const box = $("pan").getBoundingClientRect();
   const cw = Math.max(1, Math.floor(box.width)), ch = Math.max(1, Math.floor(box.height));
@@ -303,7 +315,7 @@ function draw2d() {
   ctx.fillStyle = "#1b1b1f";
   ctx.fillRect(0, 0, c.width, c.height);
   const tiles = view === "tile" ? 3 : 1;
-  const [iw, ih] = (view !== "height" && reduced && sourceSize()) || [img.width, img.height];  // a reduced preview fills the full map's place
+  const [iw, ih] = (img === mapImage && reduced && sourceSize()) || [img.width, img.height];  // a reduced preview fills the full map's place
   const fit = Math.min(c.width / (iw * tiles), c.height / (ih * tiles));
   const s = zoom.scale || fit;
   const w = iw * s, h = ih * s;
@@ -311,6 +323,8 @@ function draw2d() {
   for (let i = 0; i < tiles; i++) for (let j = 0; j < tiles; j++) ctx.drawImage(img, x0 + i * w, y0 + j * h, w, h);
   $("zoom_v").textContent = `${(s * 100).toFixed(s < 1 ? 1 : 0)} %`;
   const what = { map: "The normal map as stored (RGB = XYZ · 0.5 + 0.5)", height: "The height the map is made from",
+                 ao: "Ambient occlusion of the same relief (white: the whole sky seen)",
+                 curvature: "Curvature of the same relief (mid-grey flat, light bumps, dark hollows)",
                  tile: "The map tiled 3×3: seams show where the edges do not match" }[view];
   $("flat_caption").textContent = `${what}; ${iw}×${ih} texels` + (iw !== img.width ? ` (a ${img.width}×${img.height} preview while the control moves).` : ".");
 }
@@ -390,7 +404,7 @@ function setView(v) {
   $("stage").classList.toggle("gl", gl);
   if (v === "lit") { camera.azimuth = 0; camera.elevation = 0; camera.distance = 3.2; return loadMesh("plane"); }
   if (v === "3d") return loadMesh($("mesh").value);
-  return v === "height" && !heightImage ? refresh() : draw();
+  return (v === "height" && !heightImage) || (v in surfaces && !surfaces[v]) ? refresh() : draw();
 }
 
 function imageChosen() {  // a new source: its height is made again; only an upload can be removed
@@ -514,6 +528,7 @@ function wire() {
     } catch (e) { say(e.message, true); } finally { busy(-1); }
   });
   $("format").addEventListener("input", () => { formatBits(); updateCommand(); });
+  $("map").addEventListener("input", () => { formatBits(); updateCommand(); });
   $("bits").addEventListener("input", updateCommand);
   $("copy").addEventListener("click", () => navigator.clipboard?.writeText($("command").value));
   $("download").addEventListener("click", download);
@@ -592,7 +607,7 @@ function wire() {
 }
 
 async function download() {
-  const q = query({ format: $("format").value, bits: $("bits").value });
+  const q = query({ format: $("format").value, bits: $("bits").value, map: $("map").value });
   const bar = $("progress");
   bar.hidden = false;
   bar.removeAttribute("value");

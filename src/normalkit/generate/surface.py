@@ -1,0 +1,136 @@
+"""Maps of the same relief beside the normal map: ambient occlusion and curvature of the height field.
+
+The relief is the one the normal map shows: heights in texel units, ``H = strength * h`` with ``h`` the height
+in [0, 1] (the normals are ``(-dH/dx, -dH/dy, 1)`` normalised, derivatives per texel), over a flat base surface
+(the mesh's). Both maps are functions of ``H`` alone, so they agree with the normal map by construction.
+
+Ambient occlusion (horizon-based)
+    For ``directions`` azimuths ``phi`` the horizon of texel p is the steepest rise ``m(phi) = max(0, max_s
+    (H(p + s d) - H(p)) / s)`` over steps ``s = 1 .. radius`` texels (bilinear samples). The sky above the base
+    surface, cosine-weighted about its normal, is visible above elevation ``atan m`` with weight
+    ``cos^2(atan m) = 1 / (1 + m^2)`` (integrate ``sin e cos e`` from the horizon to the zenith), so
+    ``AO = mean over phi of 1 / (1 + m^2)``: 1 on flat ground, 1/2 at the foot of an infinite wall. The
+    closed form for a wall of height W at distance d is in tests/test_surface_maps.py.
+
+Curvature (convexity)
+    Mean curvature of the surface ``z = H(x, y)``, sign flipped so that bumps are positive:
+    ``c = -((1 + Hy^2) Hxx - 2 Hx Hy Hxy + (1 + Hx^2) Hyy) / (2 (1 + Hx^2 + Hy^2)^1.5)`` in 1/texel, by
+    central differences, of the relief smoothed by a Gaussian (``blur``, 1 texel: 8-bit terraces). A sphere cap
+    of radius r has c = 1/r everywhere (a cylinder 1/(2r)). Written as
+    ``c * radius``: a feature of radius ``radius`` texels is +1 (white in an integer file, where
+    0.5 + 0.5 * clip(c * radius, -1, 1) is stored: mid-grey is flat), a float file keeps it unclipped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import NormalkitError
+
+
+@numba.njit(inline="always", cache=True)
+def _sample(h, x, y, wrap):  # pragma: no cover - compiled
+    """Bilinear sample of h at (x, y) texels (x along columns), wrapped or clamped to the border."""
+    hh, w = h.shape
+    x0 = math.floor(x)
+    y0 = math.floor(y)
+    fx = x - x0
+    fy = y - y0
+    if wrap:
+        xa, xb = x0 % w, (x0 + 1) % w
+        ya, yb = y0 % hh, (y0 + 1) % hh
+    else:
+        xa, xb = min(max(x0, 0), w - 1), min(max(x0 + 1, 0), w - 1)
+        ya, yb = min(max(y0, 0), hh - 1), min(max(y0 + 1, 0), hh - 1)
+    top = h[ya, xa] * (1.0 - fx) + h[ya, xb] * fx
+    bottom = h[yb, xa] * (1.0 - fx) + h[yb, xb] * fx
+    return top * (1.0 - fy) + bottom * fy
+
+
+@numba.njit(parallel=True, cache=True)
+def ao_kernel(h, cos_d, sin_d, radius, wrap, out):  # pragma: no cover - compiled
+    """out[y, x] = mean over directions of 1 / (1 + m^2), m the steepest rise within radius (texels)."""
+    hh, w = h.shape
+    n = cos_d.shape[0]
+    for y in numba.prange(hh):
+        for x in range(w):
+            here = np.float64(h[y, x])
+            total = 0.0
+            for k in range(n):
+                m = 0.0
+                for s in range(1, radius + 1):
+                    rise = (_sample(h, x + s * cos_d[k], y + s * sin_d[k], wrap) - here) / s
+                    if rise > m:
+                        m = rise
+                total += 1.0 / (1.0 + m * m)
+            out[y, x] = total / n
+
+
+def ambient_occlusion(height: NDArray, *, strength: float, radius: int = 16, directions: int = 16,
+                      edges: str = "wrap") -> NDArray:
+    """Horizon-based ambient occlusion of the relief ``strength * height`` (height in [0, 1]; module doc):
+    float32 in [0, 1], 1 where the whole sky above the base surface is seen."""
+    if not (isinstance(radius, (int, np.integer)) and 1 <= radius <= 1024):
+        raise NormalkitError(f"ao_radius: expected a whole number of texels from 1 to 1024, got {radius!r}",
+                             option="ao_radius")
+    if not (isinstance(directions, (int, np.integer)) and 4 <= directions <= 256):
+        raise NormalkitError(f"ao_directions: expected a whole number from 4 to 256, got {directions!r}",
+                             option="ao_directions")
+    h = np.ascontiguousarray(np.asarray(height, np.float64) * float(strength))
+    phi = (np.arange(directions) + 0.5) * (2 * np.pi / directions)  # no direction along an axis
+    out = np.empty(h.shape, np.float64)
+    ao_kernel(h, np.cos(phi), np.sin(phi), int(radius), edges == "wrap", out)
+    return out.astype(np.float32)
+
+
+def _diff(h: NDArray, axis: int, wrap: bool) -> tuple[NDArray, NDArray]:
+    """First and second central differences along an axis (one-sided by point reflection at a clamped edge,
+    as the normal kernels extend the height: h[-k] = 2 h[0] - h[k])."""
+    if wrap:
+        ahead, behind = np.roll(h, -1, axis), np.roll(h, 1, axis)
+    else:
+        pad = [(0, 0), (0, 0)]
+        pad[axis] = (1, 1)
+        p = np.pad(h, pad, mode="reflect", reflect_type="odd")
+        sl = [slice(None), slice(None)]
+        sl[axis] = slice(2, None)
+        ahead = p[tuple(sl)]
+        sl[axis] = slice(None, -2)
+        behind = p[tuple(sl)]
+    return (ahead - behind) / 2, ahead - 2 * h + behind
+
+
+def convexity(height: NDArray, *, strength: float, edges: str = "wrap") -> NDArray:
+    """Signed mean curvature (bumps positive) of the relief ``strength * height``, in 1/texel (module doc)."""
+    wrap = edges == "wrap"
+    h = np.asarray(height, np.float64) * float(strength)
+    hx, hxx = _diff(h, 1, wrap)
+    hy, hyy = _diff(h, 0, wrap)
+    hxy, _ = _diff(hx, 0, wrap)
+    g = 1.0 + hx * hx + hy * hy
+    c = -((1.0 + hy * hy) * hxx - 2.0 * hx * hy * hxy + (1.0 + hx * hx) * hyy) / (2.0 * g ** 1.5)
+    return c.astype(np.float32)
+
+
+def curvature_map(height: NDArray, *, strength: float, radius: float, blur: float = 1.0,
+                  edges: str = "wrap") -> NDArray:
+    """``convexity * radius``: +1 for a bump of radius ``radius`` texels, 0 flat, negative in hollows. The
+    relief is smoothed first by a Gaussian of sigma ``blur`` texels: second differences of an 8-bit height are
+    its terraces (one step at strength 8 is a curvature of 0.03 per texel), which sigma 1 removes while a
+    bump of radius 8 keeps its curvature within 1 %."""
+    if not (math.isfinite(radius) and radius > 0):
+        raise NormalkitError(f"curvature_radius: expected a positive number of texels, got {radius!r}",
+                             option="curvature_radius")
+    if not (math.isfinite(blur) and 0 <= blur <= 64):
+        raise NormalkitError(f"curvature_blur: expected a sigma from 0 to 64 texels, got {blur!r}",
+                             option="curvature_blur")
+    h = np.asarray(height, np.float64)
+    if blur > 0:
+        from scipy.ndimage import gaussian_filter
+
+        h = gaussian_filter(h, blur, mode="wrap" if edges == "wrap" else "reflect")
+    return (convexity(h, strength=strength, edges=edges) * np.float32(radius)).astype(np.float32)
