@@ -58,3 +58,24 @@ def test_bad_shapes_and_bits_are_named():
         encode(flat(), bits=12)
     with pytest.raises(NormalkitError, match="texels"):
         decode(np.zeros((4, 4), np.uint8))
+
+
+def test_the_compiled_renormalize_gives_the_numpy_expressions_bits():
+    """Large maps are renormalised by one compiled pass (normalkit._quantize.renormalize_kernel): the same bits
+    as the NumPy expression it replaces (a Fortran-ordered copy still takes that path), edge cases included."""
+    import warnings
+
+    from normalkit._quantize import renormalize_kernel
+
+    rng = np.random.default_rng(11)
+    n = rng.standard_normal((300, 256, 3)).astype(np.float32)
+    n[0, :6] = [(0, 0, 0), (1e-13, 0, 0), (3e38, 3e38, 1), (np.nan, 0, 0), (1e-7, 1e-7, 1e-7), (-0.0, 0, 0)]
+    n[1] *= np.float32(1e-20)
+    n[2] *= np.float32(1e19)  # squares overflow float32: the float64 length
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        by_numpy = renormalize(np.asfortranarray(n))
+    out = np.empty_like(n)
+    renormalize_kernel(n, out)
+    assert np.array_equal(out.view(np.uint32), by_numpy.view(np.uint32))
+    assert np.array_equal(renormalize(n).view(np.uint32), by_numpy.view(np.uint32))  # the path large maps take

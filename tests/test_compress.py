@@ -24,9 +24,9 @@ pytest.importorskip("texture2ddecoder")
 from normalkit.maps.compress import compress, decode_level, texels_to_normals  # noqa: E402
 
 NVDECOMPRESS = shutil.which("nvdecompress")
-#: (mean, p99) upper bounds in degrees on a smooth generated map (measured: bc5 0.57/1.19, bc7 0.29/0.79,
+#: (mean, p99) upper bounds in degrees on a smooth generated map (measured: bc5 0.21/0.51, bc7 0.29/0.79,
 #: bc1 1.45/4.44, rgba8 and rg8 0.17/0.30: the 8-bit step)
-BOUNDS = {"bc5": (0.8, 1.6), "bc7": (0.5, 1.2), "bc1": (2.0, 6.0), "rgba8": (0.25, 0.4), "rg8": (0.25, 0.4)}
+BOUNDS = {"bc5": (0.3, 0.7), "bc7": (0.5, 1.2), "bc1": (2.0, 6.0), "rgba8": (0.25, 0.4), "rg8": (0.25, 0.4)}
 
 
 @pytest.fixture(scope="module")
@@ -196,3 +196,105 @@ def test_toksvig_variance_rides_in_alpha(tmp_path, smooth):
     src = write_normal_map(tmp_path / "n.png", smooth)
     code, _, err = run("encode", str(src), "-o", str(tmp_path / "n.dds"), "--format", "bc5", "--toksvig")
     assert code == 2 and "alpha" in err and not (tmp_path / "n.dds").exists()
+
+
+# ---------------------------------------------------------------- normalkit's BC5 encoder (maps/_bc5.py)
+def _bc4_block(e0: int, e1: int, idx) -> bytes:
+    bits = sum(int(v) << (3 * k) for k, v in enumerate(idx))
+    return bytes([e0, e1]) + bits.to_bytes(6, "little")
+
+
+def test_the_encoders_palette_is_texture2ddecoders():
+    """The palette the encoder optimises (and measures its error with) is the one texture2ddecoder decodes:
+    every entry of 2,000 random endpoint pairs, both modes."""
+    import texture2ddecoder
+
+    from normalkit.maps._bc5 import _palette
+
+    rng = np.random.default_rng(3)
+    pal = np.empty(8, np.int64)
+    pairs = [tuple(p) for p in rng.integers(0, 256, (2000, 2))] + [(255, 0), (0, 255), (7, 7), (200, 199)]
+    for e0, e1 in pairs:
+        idx = np.arange(16) % 8
+        data = _bc4_block(int(e0), int(e1), idx) * 2
+        got = np.frombuffer(texture2ddecoder.decode_bc5(data, 4, 4), np.uint8).reshape(16, 4)[:, 2]
+        _palette(int(e0), int(e1), pal)
+        if e0 > e1 or e0 == e1:  # the 6-value mode is used only for a constant block (e0 == e1)
+            assert list(got) == [pal[i] for i in idx], (e0, e1)
+
+
+@pytest.mark.parametrize("directx", [False, True])
+def test_the_error_measured_in_the_encoders_pass_is_the_decoders(directx):
+    """Each texel's angle as the encoder measures it equals the angle after texture2ddecoder decodes the blocks
+    (an odd size: partial blocks at the right and bottom edges)."""
+    from normalkit.codec import flip_stored_green
+    from normalkit.maps._bc5 import encode_bc5
+    from normalkit.maps.compress import angular_error, degrees_summary
+
+    n = normals_from_height(periodic_height(128, seed=4)[:75, :93] * 3, strength=40)
+    data, angles = encode_bc5(n, "normal", directx=directx, measure=True)
+    texels = decode_level(data, 93, 75, "bc5")
+    decoded = texels_to_normals(flip_stored_green(texels) if directx else texels)
+    assert np.allclose(degrees_summary(angles), angular_error(n, decoded), atol=1e-5)
+    report = compress(n, "bc5", y="directx" if directx else "opengl")[1][0]
+    assert abs(report.mean_deg - angular_error(n, decoded)[0]) < 1e-3
+
+
+def _exhaustive_bc4(values: np.ndarray) -> np.ndarray:
+    """The best BC4 decoding of one 16-value block by squared error, over every pair e0 > e1 within two steps
+    of the values' range (brute force in NumPy, the palette as texture2ddecoder decodes it)."""
+    lo, hi = max(0, int(np.floor(values.min())) - 2), min(255, int(np.ceil(values.max())) + 2)
+    e0, e1 = np.meshgrid(np.arange(lo, hi + 1), np.arange(lo, hi + 1), indexing="ij")
+    keep = e0 > e1
+    e0, e1 = e0[keep], e1[keep]
+    if e0.size == 0:
+        return np.full(16, float(np.clip(np.round(values.mean()), 0, 255)))
+    i = np.arange(1, 7)
+    pal = np.concatenate([e0[:, None], e1[:, None], ((7 - i) * e0[:, None] + i * e1[:, None]) // 7], axis=1)
+    err = (pal[:, None, :] - values[None, :, None]) ** 2  # (pairs, texels, 8)
+    best = err.min(axis=2).sum(axis=1).argmin()
+    return pal[best][err[best].argmin(axis=1)].astype(float)
+
+
+def test_bc5_is_as_good_as_an_exhaustive_endpoint_search_per_channel():
+    """On a noisy map (every block spans many steps), the default quality's mean angle is at most that of the
+    exhaustive per-channel search (it takes the two channels together for the angle), its p99 within 5 %."""
+    from normalkit.maps._bc5 import encode_bc5
+    from normalkit.maps.compress import angular_error
+
+    rng = np.random.default_rng(9)
+    n = normals_from_height(np.clip(periodic_height(64, seed=2) + 0.08 * rng.standard_normal((64, 64)), 0, 1),
+                            strength=4)
+    data, _ = encode_bc5(n, "normal")
+    ours = angular_error(n, texels_to_normals(decode_level(data, 64, 64, "bc5")))
+    targets = (n[..., :2].astype(np.float64) + 1) * 127.5
+    best = np.empty((64, 64, 2))
+    for by in range(16):
+        for bx in range(16):
+            for c in range(2):
+                block = targets[4 * by:4 * by + 4, 4 * bx:4 * bx + 4, c].ravel()
+                best[4 * by:4 * by + 4, 4 * bx:4 * bx + 4, c] = _exhaustive_bc4(block).reshape(4, 4)
+    oracle = angular_error(n, texels_to_normals(best.astype(np.uint8)))
+    assert ours[0] <= oracle[0] * 1.001 and ours[1] <= oracle[1] * 1.05, (ours, oracle)
+
+
+@pytest.mark.parametrize("kind", ["smooth", "noisy", "hard", "flat"])
+def test_bc5_beats_etcpaks_on_every_kind_of_map(kind):
+    """etcpak's BC5 (the encoder before this one, a peer) on the same maps: a lower mean and p99 on each kind."""
+    import etcpak
+
+    from normalkit.maps._bc5 import encode_bc5
+    from normalkit.maps.compress import _rgba8, angular_error
+
+    rng = np.random.default_rng(5)
+    y, x = np.mgrid[0:128, 0:128] / 128
+    h = {"smooth": periodic_height(128, seed=6),
+         "noisy": np.clip(periodic_height(128, seed=6) + 0.08 * rng.standard_normal((128, 128)), 0, 1),
+         "hard": np.clip(np.minimum(np.minimum(x * 8 % 1, 1 - x * 8 % 1), np.minimum(y * 8 % 1, 1 - y * 8 % 1)) / 0.1,
+                         0, 1),
+         "flat": np.sqrt(np.clip(0.01 - (x - 0.5) ** 2 - (y - 0.5) ** 2, 0, None)) * 5}[kind]
+    n = normals_from_height(h, strength=8)
+    ours = angular_error(n, texels_to_normals(decode_level(encode_bc5(n)[0], 128, 128, "bc5")))
+    peer = etcpak.compress_bc5(np.ascontiguousarray(_rgba8(n)).tobytes(), 128, 128)
+    theirs = angular_error(n, texels_to_normals(decode_level(peer, 128, 128, "bc5")))
+    assert ours[0] < theirs[0] and ours[1] <= theirs[1] * 1.02, (ours, theirs)

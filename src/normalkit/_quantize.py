@@ -62,3 +62,29 @@ def store_row(vals, y, maxv, seed, flip, out):  # pragma: no cover - compiled
 def encode_kernel(n, maxv, seed, flip, out):  # pragma: no cover - compiled
     for y in numba.prange(n.shape[0]):
         store_row(n[y], y, maxv, seed, flip, out)
+
+
+@numba.njit(parallel=True, cache=True)
+def renormalize_kernel(n, out):  # pragma: no cover - compiled
+    """out = n / |n| per vector of (H, W, 3) float32, in the order and precision of codec.renormalize's NumPy
+    expression (so the same bits): |n| = sqrt((x*x + y*y) + z*z) in float32; where that overflows, the float64
+    length rounded to float32; lengths <= 1e-12 (and NaN) give (0, 0, 1)."""
+    h, w = n.shape[0], n.shape[1]
+    tiny = np.float32(1e-12)
+    for yy in numba.prange(h):
+        for xx in range(w):
+            a = n[yy, xx, 0]
+            b = n[yy, xx, 1]
+            c = n[yy, xx, 2]
+            length = np.sqrt(a * a + b * b + c * c)
+            if not np.isfinite(length):
+                a64, b64, c64 = np.float64(a), np.float64(b), np.float64(c)
+                length = np.float32(np.sqrt(a64 * a64 + b64 * b64 + c64 * c64))
+            if length > tiny:
+                out[yy, xx, 0] = a / length
+                out[yy, xx, 1] = b / length
+                out[yy, xx, 2] = c / length
+            else:
+                out[yy, xx, 0] = 0.0
+                out[yy, xx, 1] = 0.0
+                out[yy, xx, 2] = 1.0

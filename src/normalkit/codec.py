@@ -125,6 +125,12 @@ def renormalize(normals: NDArray) -> NDArray:
     """
     _check_vectors(normals)
     n = np.asarray(normals, dtype=np.float32)
+    if n.size >= 3 << 16 and n.flags.c_contiguous:  # large maps: one compiled pass, the same bits (tested)
+        from ._quantize import renormalize_kernel
+
+        out = np.empty_like(n)
+        renormalize_kernel(n, out)
+        return out
     # elementwise in a fixed order (not einsum or BLAS), so every CPU gives the same bits
     with np.errstate(over="ignore"):
         length = np.sqrt(n[..., 0] * n[..., 0] + n[..., 1] * n[..., 1] + n[..., 2] * n[..., 2])

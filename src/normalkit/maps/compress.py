@@ -1,10 +1,12 @@
 """Block compression of normal maps, the way engines ship them, with the angular error it costs.
 
 Formats (``FORMATS``): ``bc5`` (two channels: X and Y, Z rebuilt as sqrt(1 - x² - y²) by the reader, as a shader
-does), ``bc7`` and ``bc1`` (RGB), and the uncompressed ``rgba8`` and ``rg8``. The block encoders are etcpak's
-(BC1, BC5, BC7: bc7enc's encoder inside it); decoding for the report and for reading files back is
-texture2ddecoder's (Perfare's decoders), a second implementation nobody here wrote. Each mip level is encoded from
-normalkit's renormalised mip chain (``mip_chain``); levels smaller than a block are padded by repeating edges.
+does), ``bc7`` and ``bc1`` (RGB), and the uncompressed ``rgba8`` and ``rg8``. BC5 is normalkit's own encoder
+(:mod:`normalkit.maps._bc5`: endpoints searched per block for the angle a shader sees, from the float map, its
+error measured in the same pass); BC1 and BC7 are etcpak's (bc7enc's encoder inside it). Decoding for the report
+and for reading files back is texture2ddecoder's (Perfare's decoders), a second implementation nobody here wrote;
+the BC5 encoder's palette and its measured error are tested equal to that decoder's. Each mip level is encoded
+from normalkit's renormalised mip chain (``mip_chain``); levels smaller than a block are padded by repeating edges.
 """
 
 from __future__ import annotations
@@ -88,6 +90,11 @@ def encode_level(normals: NDArray, fmt: str, *, quality: str = "normal", alpha: 
         raise NormalkitError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     if quality not in QUALITIES:
         raise NormalkitError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
+    if fmt == "bc5":  # normalkit's own encoder (maps/_bc5.py), from the float x and y
+        from ..conventions import GreenChannel, parse_green
+        from ._bc5 import encode_bc5
+
+        return encode_bc5(normals, quality, directx=parse_green(y) is GreenChannel.DIRECTX)[0]
     rgba = _rgba8(normals, y)
     if alpha is not None:
         if fmt not in ("rgba8", "bc7"):
@@ -100,8 +107,6 @@ def encode_level(normals: NDArray, fmt: str, *, quality: str = "normal", alpha: 
     etcpak = _lib("etcpak")
     p = np.ascontiguousarray(_padded(rgba))
     h, w = p.shape[:2]
-    if fmt == "bc5":
-        return etcpak.compress_bc5(p.tobytes(), w, h)
     if fmt == "bc1":
         return etcpak.compress_bc1(p.tobytes(), w, h)
     return etcpak.compress_bc7(p.tobytes(), w, h, _bc7_params(quality))
@@ -145,7 +150,12 @@ def angular_error(reference: NDArray, decoded: NDArray) -> tuple[float, float, f
     b = np.asarray(decoded, np.float32)
     d = a - b
     half = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]) * np.float32(0.5)
-    deg = np.degrees(2.0 * np.arcsin(np.minimum(half, np.float32(1.0)))).ravel()
+    return degrees_summary(np.degrees(2.0 * np.arcsin(np.minimum(half, np.float32(1.0)))))
+
+
+def degrees_summary(deg: NDArray) -> tuple[float, float, float]:
+    """(mean, p99, max) of per-texel angles in degrees."""
+    deg = np.asarray(deg).ravel()
     k = int(round(0.99 * (deg.size - 1)))
     p99 = float(np.partition(deg, k)[k])
     return float(deg.mean(dtype=np.float64)), p99, float(deg.max())
@@ -173,9 +183,19 @@ def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "
     for i, level in enumerate(levels):
         h, w = level.shape[:2]
         t = time.perf_counter()
-        data = encode_level(level, fmt, quality=quality, alpha=chain[i].variance if chain and toksvig else None, y=y)
+        measured = measure == "all" or (measure == "first" and i == 0)
+        angles = None
+        if fmt == "bc5":  # the error measured in the encoder's own pass (its decoding tested equal to
+            from ._bc5 import encode_bc5  # texture2ddecoder's in tests/test_compress.py)
+
+            data, angles = encode_bc5(level, quality, directx=directx, measure=measured)
+        else:
+            data = encode_level(level, fmt, quality=quality, alpha=chain[i].variance if chain and toksvig else None,
+                                y=y)
         seconds = time.perf_counter() - t
-        if measure == "all" or (measure == "first" and i == 0):
+        if fmt == "bc5" and angles is not None:
+            mean, p99, mx = degrees_summary(angles)
+        elif measured:
             texels = decode_level(data, w, h, fmt)
             mean, p99, mx = angular_error(level, texels_to_normals(flip_stored_green(texels) if directx else texels))
         else:
