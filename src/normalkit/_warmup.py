@@ -31,7 +31,13 @@ def warm_up(log: IO[str] | None = None) -> float:
     normals_from_height(np.zeros((8, 8), np.float32), scales="fine")
     normals_from_height(np.zeros((8, 8), np.uint8), bits=8, dither=True)
     encode(np.zeros((2, 2, 3), np.float32), bits=8)
+    from ._quantize import renormalize_kernel
     from .generate.surface import ambient_occlusion
+    from .maps._bc5 import encode_bc5
+
+    v = np.ones((4, 4, 3), np.float32)
+    renormalize_kernel(v, np.empty_like(v))
+    encode_bc5(v / np.sqrt(np.float32(3)), measure=True)
 
     ambient_occlusion(np.zeros((4, 4), np.float32), strength=1.0, radius=2, directions=4)
     encode(np.zeros((2, 2, 3), np.float32), bits=16)
