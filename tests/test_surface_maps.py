@@ -155,3 +155,58 @@ def test_the_studios_download_of_another_map_is_the_commands_file(tmp_path):
             assert client.get("/api/surface.png?image=i1&map=normal").status_code == 400
     finally:
         session.close()
+
+
+# ---------------------------------------------------------------- tiling (generate/seamless.py)
+def test_an_image_that_does_not_tile_is_said_so_and_made_to_tile():
+    from normalkit.generate.seamless import NOT_TILING, make_seamless, seam_ratio
+
+    rng = np.random.default_rng(2)
+    y, x = np.mgrid[0:96, 0:128] / 96
+    photo = x + 0.05 * rng.standard_normal(x.shape)  # a ramp: its left and right edges differ by 1
+    assert seam_ratio(periodic_height(128, seed=1)) < 1.5 < NOT_TILING < seam_ratio(photo)
+    tiled = make_seamless(photo)
+    assert seam_ratio(tiled) < 1.5
+    assert tiled[48, 64] == np.float32(photo[48, 64])  # the middle is the image itself
+    assert np.allclose(make_seamless(np.full((10, 14), 0.3)), 0.3)  # the weights sum to one
+
+
+def test_generate_notes_a_seam_and_seamless_removes_it(tmp_path):
+    rng = np.random.default_rng(4)
+    y, x = np.mgrid[0:64, 0:64] / 64
+    src = write_image(tmp_path / "photo.png", np.round(np.clip(x + 0.03 * rng.standard_normal(x.shape), 0, 1)
+                                                         * 255).astype(np.uint8))
+    code, _, err = run("generate", str(src), "-o", str(tmp_path / "a.png"))
+    assert code == 0 and "photo.png does not tile" in err and "--seamless" in err
+    code, _, err = run("generate", str(src), "-o", str(tmp_path / "b.png"), "--seamless")
+    assert code == 0 and "does not tile" not in err
+    code, _, err = run("generate", str(src), "-o", str(tmp_path / "c.png"), "--edges", "clamp")
+    assert code == 0 and "does not tile" not in err
+    def stripe(name):  # the seam of a wrapped map: a steep x slope in its first and last columns
+        red = read_image(tmp_path / name).pixels[..., 0].astype(float) - 128
+        return np.abs(red[:, [0, -1]]).mean() / np.abs(red[:, 2:-2]).mean()
+
+    assert stripe("b.png") < 2 < 5 < stripe("a.png")
+    tiles = write_image(tmp_path / "tiles.png", np.round(periodic_height(64, seed=3) * 255).astype(np.uint8))
+    assert "does not tile" not in run("generate", str(tiles), "-o", str(tmp_path / "d.png"))[2]
+
+
+def test_the_studio_says_the_commands_tiling_note(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from normalkit.web.app import create_app
+    from normalkit.web.session import Session
+
+    y, x = np.mgrid[0:64, 0:64] / 64
+    src = write_image(tmp_path / "ramp.png", np.round(x * 255).astype(np.uint8))
+    session = Session([str(src)], builtins=False)
+    try:
+        with TestClient(create_app(session), base_url="http://127.0.0.1:8765",
+                        headers={"X-Normalkit-Token": session.token}) as client:
+            assert client.get("/api/state").json()["images"][0]["tiles"] is False
+            note = client.get("/api/map.rgba?image=i1").headers.get("x-normalkit-note", "")
+            assert note.startswith("the image does not tile") and "--seamless" in note
+            for q in ("seamless=1", "edges=clamp"):
+                assert "x-normalkit-note" not in client.get(f"/api/map.png?image=i1&{q}").headers
+    finally:
+        session.close()

@@ -58,6 +58,8 @@ class GenerateOptions(Options):
     y: str = option("opengl", "green convention written (directx: green down)", choices=GREEN,
                     control={"label": "Green"})
     invert: bool = option(False, "dark is high", control={"label": "Invert (dark is high)"})
+    seamless: bool = option(False, "make an image that does not tile tile: blend its height with half-shifted copies",
+                            control={"label": "Make seamless (for photos that do not tile)"})
     dequantize: bool = option(False, "smooth away 8-bit terraces in the height",
                               control={"label": "Dequantise 8-bit terraces"})
     dither: bool = option(False, "dither 8-bit output (grain instead of banding)",

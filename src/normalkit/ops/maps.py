@@ -107,10 +107,26 @@ def height_for(pixels: Any, options: GenerateOptions = DEFAULTS) -> Any:
     grey = pixels.ndim == 2
     if grey and o.source == "alpha":
         raise NormalkitError("source alpha: this image has no alpha channel (it is grey)", option="source")
-    if grey and not (o.invert or o.blur or o.dequantize):
+    if grey and not (o.invert or o.blur or o.dequantize or o.seamless):
         return pixels  # grey: the kernel reads uint8/uint16 directly, no float copy
-    return height_from_image(pixels, source=o.source, invert=o.invert, blur=o.blur, dequantize=o.dequantize,
-                             edges=o.edges)
+    h = height_from_image(pixels, source=o.source, invert=o.invert, blur=o.blur, dequantize=o.dequantize,
+                          edges=o.edges)
+    if o.seamless:
+        from ..generate.seamless import make_seamless
+
+        h = make_seamless(h)
+    return h
+
+
+def tiling_note(name: str, ratio: float, options: GenerateOptions = DEFAULTS) -> str | None:
+    """A note when the map is made to wrap (``--edges wrap``) from an image that does not tile (``ratio``: its
+    :func:`~normalkit.generate.seamless.seam_ratio`)."""
+    from ..generate.seamless import NOT_TILING
+
+    if options.edges != "wrap" or options.seamless or ratio <= NOT_TILING:
+        return None
+    return (f"{name} does not tile (its opposite edges differ {ratio:.1f}x more than neighbouring texels), so "
+            f"the wrapped map has a seam: --seamless makes it tile, --edges clamp treats its border as an edge")
 
 
 def normals_for(height: Any, options: GenerateOptions = DEFAULTS, *, bits: int | None, y: str | None = None,
@@ -235,6 +251,11 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
         height = height_for(image.pixels, options)
         del image  # a 16384² RGB image is 0.8 GB: free it before the normals are made
         normals = normals_for(height, options, bits=bits, y="opengl" if compressed else None)
+        note = None
+        if options.edges == "wrap" and not options.seamless:
+            from ..generate.seamless import seam_ratio
+
+            note = tiling_note(str(input), seam_ratio(height), options)
         if extra:
             from ..generate.height import to_unit_float
 
@@ -259,7 +280,7 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
         for p in written:
             p.unlink(missing_ok=True)
         raise
-    return Result(outputs=written, summary="wrote " + ", ".join(map(str, written)))
+    return Result(outputs=written, notes=[note] if note else [], summary="wrote " + ", ".join(map(str, written)))
 
 
 # ---------------------------------------------------------------- convert, check, blend

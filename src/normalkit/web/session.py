@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import NormalkitError
 from ..generate.options import DEFAULTS, GenerateOptions
+from ..generate.seamless import seam_ratio
 
 FORMATS = {"png": ".png", "tga": ".tga", "tif": ".tif", "exr": ".exr"}
 #: The uploads kept: at most this many bytes of decoded pixels (and this many images); the oldest upload goes
@@ -38,6 +39,7 @@ class Entry:
     heights: dict = field(default_factory=dict)  #: the last height made of it, by the options it depends on
     upload: bool = False  #: an upload (its folder is the session's, removed when it is dropped)
     digest: str = ""  #: an upload's SHA-256: the same file uploaded again is the same image
+    seam: float = 1.0  #: how much more its opposite edges differ than neighbouring texels (> 3: it does not tile)
 
 
 def safe_name(name: str) -> str:
@@ -71,7 +73,8 @@ class Session:
     def _add(self, name: str, path: Path, pixels: np.ndarray, *, upload: bool = False, digest: str = "") -> Entry:
         with self._lock:
             self._counter += 1
-            entry = Entry(f"i{self._counter}", name, path, pixels, upload=upload, digest=digest)
+            entry = Entry(f"i{self._counter}", name, path, pixels, upload=upload, digest=digest,
+                          seam=seam_ratio(pixels))
             self.images[entry.id] = entry
         if upload:
             self._evict()

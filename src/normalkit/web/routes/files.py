@@ -9,6 +9,7 @@ from fastapi.responses import Response
 
 from ...errors import NormalkitError
 from ...generate.options import GenerateOptions
+from ...generate.seamless import NOT_TILING
 from ...io.images import INTEGER_BITS
 from ...ops.maps import HEIGHT_SUFFIXES, CheckOptions, ConvertOptions
 from ...options import from_model, schema
@@ -26,7 +27,8 @@ def state(st: StudioDep):
     default, range or choices, help, control), the formats (with the integer depths each holds: none for a
     float format) and the meshes."""
     images = [{"id": e.id, "name": e.name, "width": int(e.pixels.shape[1]), "height": int(e.pixels.shape[0]),
-               "upload": e.upload} for e in st.session.images.values()]
+               "upload": e.upload, "tiles": e.seam <= NOT_TILING}
+              for e in st.session.images.values()]
     return {"images": images, "options": schema(GenerateOptions), "convert": schema(ConvertOptions),
             "formats": list(S.FORMATS), "meshes": list(MESHES),
             "format_bits": {f: list(INTEGER_BITS.get(suffix, ())) for f, suffix in S.FORMATS.items()},

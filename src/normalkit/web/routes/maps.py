@@ -39,11 +39,24 @@ def the_map(st: Any, q: Any, *, rgba: bool) -> np.ndarray | None:
         return S.normals(entry, options, max_size=size, rgba=rgba)
 
 
+def _notes(st: Any, q: Any) -> dict[str, str]:
+    """The command's note for these options as a header (fixed words and a number: nothing of the request)."""
+    from ...ops.maps import tiling_note
+
+    entry = st.session.images.get(q.image)
+    note = entry and tiling_note("the image", entry.seam, from_model(GenerateOptions, q))
+    return {"X-Normalkit-Note": note} if note else {}
+
+
 @router.get("/api/map.png")
 def map_png(st: StudioDep, q: Q):
     """The normal map for the options (8 bits, in the convention asked), full size unless ``max``."""
     n = the_map(st, q, rgba=False)
-    return Response(status_code=204) if n is None else png(n)
+    if n is None:
+        return Response(status_code=204)
+    response = png(n)
+    response.headers.update(_notes(st, q))
+    return response
 
 
 @router.get("/api/map.rgba")
@@ -63,7 +76,7 @@ def map_rgba(st: StudioDep, q: Q):
 
     return StreamingResponse(pieces(), media_type="application/octet-stream",
                              headers={"Cache-Control": "no-store", "Content-Length": str(len(view)),
-                                      "X-Normalkit-Width": str(w), "X-Normalkit-Height": str(h)})
+                                      "X-Normalkit-Width": str(w), "X-Normalkit-Height": str(h), **_notes(st, q)})
 
 
 @router.get("/api/height.png")

@@ -272,8 +272,10 @@ async function refresh(extra = {}) {
     document.body.dataset.painted = String(n);  // the map for request n is on screen
     clearErrors();
     const ms = Math.round(performance.now() - t0);
-    say(reduced ? `reduced preview (${mapImage.width}×${mapImage.height}) on screen ${ms} ms after the change; the full map follows`
-                : `${mapImage.width}×${mapImage.height} map on screen ${ms} ms after the change`);
+    const note = r.headers.get("x-normalkit-note");  // the command's note for these options (a seam, ...)
+    const seam = note ? `; note: ${note}` : "";
+    say((reduced ? `reduced preview (${mapImage.width}×${mapImage.height}) on screen ${ms} ms after the change; the full map follows`
+                 : `${mapImage.width}×${mapImage.height} map on screen ${ms} ms after the change`) + seam);
     document.body.dataset.reduced = reduced ? "1" : "0";
     document.dispatchEvent(new CustomEvent("painted", { detail: n }));
     if (!reduced) updateCommand();
