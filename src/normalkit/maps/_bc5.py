@@ -63,26 +63,17 @@ def _fit(t, other, e0, e1, power, pal, idx):  # pragma: no cover - compiled
     (e0 - e1) / 7: the nearest is within one of the rounded step, so three entries are looked at, not eight."""
     _palette(e0, e1, pal)
     total = 0.0
-    if e0 > e1:
-        step = 7.0 / (e0 - e1)
-        for k in range(16):
-            j = int(np.floor((e0 - t[k]) * step + 0.5))  # the position along e0 -> e1, 0 .. 7
-            j = min(7, max(0, j))
-            best = 1e300
-            bi = 0
-            for jj in range(max(0, j - 1), min(7, j + 1) + 1):
-                i = 0 if jj == 0 else (1 if jj == 7 else jj + 1)
-                d = abs(pal[i] - t[k])
-                if d < best:
-                    best = d
-                    bi = i
-            total += _cost(best, other[k], power)
-            idx[k] = bi
-        return total
-    for k in range(16):  # the constant block's 6-value mode: look at all eight
+    ramp = e0 > e1  # else the constant block's 6-value mode: all eight entries looked at
+    step = 7.0 / (e0 - e1) if ramp else 0.0
+    for k in range(16):
+        first, last = 0, 7
+        if ramp:
+            j = min(7, max(0, int(np.floor((e0 - t[k]) * step + 0.5))))  # the position along e0 -> e1
+            first, last = max(0, j - 1), min(7, j + 1)
         best = 1e300
         bi = 0
-        for i in range(8):
+        for jj in range(first, last + 1):
+            i = (0 if jj == 0 else (1 if jj == 7 else jj + 1)) if ramp else jj  # position -> index
             d = abs(pal[i] - t[k])
             if d < best:
                 best = d
