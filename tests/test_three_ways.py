@@ -26,7 +26,7 @@ def source(tmp_path_factory):
     return write_image(tmp_path_factory.mktemp("three") / "src.png", rgb)
 
 
-@pytest.mark.parametrize("fmt", ["png", "tga", "tif", "exr"])
+@pytest.mark.parametrize("fmt", ["png", "tga", "tif", "exr", "dds", "ktx2"])
 @pytest.mark.parametrize("opts", OPTION_SETS, ids=["defaults", "directx-fine", "16-bit-clamp-dither"])
 def test_cli_studio_and_batch_write_the_same_bytes(tmp_path, source, fmt, opts):
     from fastapi.testclient import TestClient

@@ -154,10 +154,20 @@ SURFACE_MAPS = {
 }
 
 
-def _surface_outputs(also: Mapping[str, PathLike] | None, dst: Path, overwrite: bool) -> dict[str, Path]:
-    """The extra outputs, checked before any work: known names, writable, none the same file as another."""
+def map_suffixes(name: str) -> tuple[str, ...]:
+    """The suffixes ``generate`` writes the map ``name`` as ("normal" or one of :data:`SURFACE_MAPS`): block
+    compression is for normal maps only, a height needs 16 bits or floats."""
     from ..io import COMPRESSED_SUFFIXES, WRITE_SUFFIXES
 
+    if name == "normal":
+        return WRITE_SUFFIXES
+    if name == "height":
+        return HEIGHT_SUFFIXES
+    return tuple(x for x in WRITE_SUFFIXES if x not in COMPRESSED_SUFFIXES)
+
+
+def _surface_outputs(also: Mapping[str, PathLike] | None, dst: Path, overwrite: bool) -> dict[str, Path]:
+    """The extra outputs, checked before any work: known names, writable, none the same file as another."""
     out: dict[str, Path] = {}
     seen = {os.path.realpath(dst): "-o"}
     for name, path in (also or {}).items():
@@ -166,8 +176,7 @@ def _surface_outputs(also: Mapping[str, PathLike] | None, dst: Path, overwrite: 
         if name not in SURFACE_MAPS:
             raise NormalkitError(f"{name}: not a map generate writes; expected one of {', '.join(SURFACE_MAPS)}",
                                  option=name)
-        suffixes = HEIGHT_SUFFIXES if name == "height" else tuple(x for x in WRITE_SUFFIXES
-                                                                   if x not in COMPRESSED_SUFFIXES)
+        suffixes = map_suffixes(name)
         flag = f"--{name}"  # an output, named as the command line spells it (as -o is)
         p = check_output(path, suffixes=suffixes, overwrite=overwrite, option=flag)
         real = os.path.realpath(p)

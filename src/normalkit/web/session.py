@@ -22,7 +22,8 @@ from ..errors import NormalkitError
 from ..generate.options import DEFAULTS, GenerateOptions
 from ..generate.seamless import seam_ratio
 
-FORMATS = {"png": ".png", "tga": ".tga", "tif": ".tif", "exr": ".exr"}
+#: The download formats (DDS and KTX2: BC5 with its mips, as the command writes them)
+FORMATS = {"png": ".png", "tga": ".tga", "tif": ".tif", "exr": ".exr", "dds": ".dds", "ktx2": ".ktx2"}
 #: The uploads kept: at most this many bytes of decoded pixels (and this many images); the oldest upload goes
 #: first (the command line's and the built-in images stay).
 UPLOAD_BUDGET_BYTES = 2 << 30

@@ -11,7 +11,7 @@ from ...errors import NormalkitError
 from ...generate.options import GenerateOptions
 from ...generate.seamless import NOT_TILING
 from ...io.images import INTEGER_BITS
-from ...ops.maps import HEIGHT_SUFFIXES, CheckOptions, ConvertOptions
+from ...ops.maps import CheckOptions, ConvertOptions, map_suffixes
 from ...options import from_model, schema
 from .. import session as S
 from ..queries import CheckQ, ConvertQ
@@ -32,8 +32,7 @@ def state(st: StudioDep):
     return {"images": images, "options": schema(GenerateOptions), "convert": schema(ConvertOptions),
             "formats": list(S.FORMATS), "meshes": list(MESHES),
             "format_bits": {f: list(INTEGER_BITS.get(suffix, ())) for f, suffix in S.FORMATS.items()},
-            "maps": {m: [f for f, suffix in S.FORMATS.items() if m != "height" or suffix in HEIGHT_SUFFIXES]
-                     for m in S.MAPS}}
+            "maps": {m: [f for f, suffix in S.FORMATS.items() if suffix in map_suffixes(m)] for m in S.MAPS}}
 
 
 @router.get("/api/environment")

@@ -17,7 +17,8 @@ from ..queries import Q, preview_size
 from ..studio import StudioDep, map_cost
 
 router = APIRouter()
-MEDIA = {"png": "image/png", "tga": "image/x-tga", "tif": "image/tiff", "exr": "image/x-exr"}
+MEDIA = {"png": "image/png", "tga": "image/x-tga", "tif": "image/tiff", "exr": "image/x-exr",
+         "dds": "image/vnd-ms.dds", "ktx2": "image/ktx2"}
 
 
 def png(a: np.ndarray) -> Response:
