@@ -526,3 +526,37 @@ def test_an_environment_is_prefiltered_once_per_renderer(renderer, monkeypatch):
     for _ in range(3):
         renderer.render(sc, _settings(environment=env))
     assert len(calls) == 1
+
+
+@pytest.mark.parametrize("roughness", [0.05, 0.3, 0.6, 1.0])
+@pytest.mark.parametrize("metallic", [0.0, 1.0])
+def test_white_furnace_with_energy_compensation_reads_one(renderer, furnace, metallic, roughness):
+    """--energy-compensation gives back what single scattering loses: white in a white furnace reads 1 at every
+    roughness, metal and dielectric (without it a metal at roughness 1 keeps only its single-scattering albedo)."""
+    sc = _sphere(Material(metallic=metallic, roughness=roughness))
+    res = renderer.render(sc, _settings(environment=furnace, lights=[], energy_compensation=True))
+    rgb = res.pixels[res.mask][:, :3]
+    assert 0.99 <= np.median(rgb) <= 1.01 and np.percentile(rgb, 1) >= 0.97 and rgb.max() <= 1.02, \
+        (np.median(rgb), np.percentile(rgb, 1), rgb.max())
+    if metallic == 1.0 and roughness == 1.0:
+        plain = renderer.render(sc, _settings(environment=furnace, lights=[]))
+        lost = float(np.median(plain.pixels[plain.mask][:, 0]))
+        assert lost < 0.5 and abs(lost - float(pbr.directional_albedo(0.8, (1, 1, 1), 1.0, 1.0)[0])) < 0.1
+
+
+def test_energy_compensation_under_a_light_is_the_numpy_twins_factor(renderer):
+    """Under one directional light the specular lobe is scaled by the twin's 1 + f0 (1 / E - 1) (E by quadrature
+    in normalkit.pbr, from the split-sum table in the shader): texel by texel at a few n.v."""
+    sc = _sphere(Material(base_color=(0.9, 0.6, 0.3, 1.0), metallic=1.0, roughness=0.8))
+    on = renderer.render(sc, _settings(aov="specular", energy_compensation=True))
+    off = renderer.render(sc, _settings(aov="specular"))
+    n = renderer.render(sc, _settings(aov="normal"))
+    sel = on.mask & off.mask & n.mask & (off.pixels[..., 0] > 1e-3)
+    normal = n.pixels[..., :3][sel]
+    v = np.array(ORTHO.eye) - normal  # the shader's view vector: to the eye from the point (the unit sphere's n)
+    nv = (normal * v).sum(1) / np.linalg.norm(v, axis=1)
+    ratio = on.pixels[..., :3][sel] / off.pixels[..., :3][sel]
+    for target in (0.3, 0.6, 0.9):
+        k = np.argmin(np.abs(nv - target))
+        want = pbr.energy_compensation((0.9, 0.6, 0.3), float(nv[k]), 0.8)
+        np.testing.assert_allclose(ratio[k], want, rtol=0.02)

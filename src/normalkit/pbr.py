@@ -123,6 +123,14 @@ def tonemap_aces(c: NDArray) -> NDArray:
     return np.clip(v @ from_ap1.T, 0, 1)
 
 
+def energy_compensation(f0, nv: float, roughness: float) -> NDArray:
+    """The factor ``--energy-compensation`` puts on the specular lobe (brdf.glsl): ``1 + f0 (1 / E - 1)`` with
+    E the directional albedo of a white metal at (n.v, roughness), here by quadrature (the shader reads it from
+    the split-sum table). A white metal's specular then reflects all it receives."""
+    e = float(directional_albedo(nv, (1.0, 1.0, 1.0), 1.0, roughness)[0])
+    return 1.0 + np.asarray(f0, float) * (1.0 / max(e, 1e-4) - 1.0)
+
+
 def directional_albedo(nv: float, base, metallic: float, roughness: float, n_theta: int = 256,
                        n_phi: int = 256) -> NDArray:
     """The fraction of light the BRDF reflects for a view at n.v (both lobes), by quadrature over the

@@ -132,6 +132,8 @@ class RenderOptions(Options):
     frame: str = option("mikktspace", "how the pixel stage rebuilds T, B, N (docs/conventions.md)", choices=FRAMES)
     aov: str | None = option(None, "write this quantity as float32 instead of colour", choices=AOV_CHOICES)
     samples: int = option(4, "MSAA samples (colour only; 1: none)", lo=1, hi=16, metavar="N")
+    energy_compensation: bool = option(False, "pbr: give back the energy single-scattering GGX loses on rough "
+                                              "metals (multiple scattering, as Filament; off: glTF's model)")
     background: str = option("transparent", "transparent (PNG, TIFF and TGA keep straight alpha, edges included), or "
                              "a CSS colour to composite over: black, #202020, rgb(32,32,32)", metavar="COLOR",
                              validate=parse_background)
@@ -313,7 +315,8 @@ def render(scene: str, output: PathLike, options: RenderOptions = RenderOptions(
     shading = o.shading or ("pbr" if gltf else "phong")
     settings = RenderSettings(size=size, camera=camera, shading=shading, normals=o.normals, frame=o.frame,
                               aov=o.aov, samples=o.samples, environment=environment, exposure=o.exposure,
-                              tone_mapping=o.tone_mapping, background=parse_background(o.background))
+                              tone_mapping=o.tone_mapping, background=parse_background(o.background),
+                              energy_compensation=o.energy_compensation)
     if lights:
         from ..render import Light, default_lights
 

@@ -41,6 +41,7 @@ class Features:
     defines: tuple[str, ...]
     bindings: tuple[Binding, ...] = field(default=())
     environment: bool = False  #: the image-based light is bound
+    brdf_lut: bool = False  #: the split-sum table is bound (image-based light, energy compensation)
 
 
 def material_of(scene: Scene, mesh: Mesh) -> Material:
@@ -111,11 +112,14 @@ def features(mat: Material, mesh: Mesh, s: RenderSettings, *, environment: bool,
         if environment:
             defines.append("HAS_ENVIRONMENT")
             lit_by_environment = True
+        if s.energy_compensation:
+            defines.append("ENERGY_COMPENSATION")
     if s.aov is None and s.output == "linear":
         defines.append("OUTPUT_LINEAR")
     elif s.tone() != "none":
         defines.append("TONEMAP_" + s.tone().upper())
-    return Features(tuple(defines), tuple(bindings), lit_by_environment)
+    return Features(tuple(defines), tuple(bindings), lit_by_environment,
+                    brdf_lut=lit_by_environment or "ENERGY_COMPENSATION" in defines)
 
 
 def world_determinant(world: NDArray) -> float:
@@ -148,10 +152,11 @@ def uniforms(inst: Any, mat: Material, f: Features, s: RenderSettings, view: NDA
         out[b.prefix + "_map"] = b.unit
         out[b.prefix + "_uv"] = b.ref.uv_matrix()
         out[b.prefix + "_set"] = 1 if b.ref.texcoord == 1 and len(inst.mesh.uvs) > 1 else 0
+    if f.brdf_lut:
+        out["u_brdf_lut"] = SAMPLERS["u_brdf_lut"]
     if f.environment:
-        out.update(u_env_specular=SAMPLERS["u_env_specular"], u_brdf_lut=SAMPLERS["u_brdf_lut"],
-                   u_env_sh=environment.sh, u_env_max_lod=float(len(environment.levels) - 1),
-                   u_env_intensity=float(s.environment_intensity))
+        out.update(u_env_specular=SAMPLERS["u_env_specular"], u_env_sh=environment.sh,
+                   u_env_max_lod=float(len(environment.levels) - 1), u_env_intensity=float(s.environment_intensity))
     out.update(light_uniforms(lights))
     return out
 

@@ -73,6 +73,8 @@ class RenderSettings:
     #: alpha 1 (what the GPU does over an opaque clear, edges included)
     background: tuple[float, float, float] | None = None
     anisotropy: float = 1.0  #: texture anisotropy; cheap on GPUs, ~0.5 s a 1080p frame on llvmpipe at 8
+    #: PBR: give back the energy single-scattering GGX loses (brdf.glsl's energy_compensation); off: glTF's model
+    energy_compensation: bool = False
 
     def validate(self) -> None:
         w, h = self.size
@@ -391,6 +393,7 @@ class Renderer:
         if f.environment:
             pre, env_tex = env
             env_tex.use(location=SAMPLERS["u_env_specular"])
+        if f.brdf_lut:
             self._brdf_lut().use(location=SAMPLERS["u_brdf_lut"])
         for name, value in uniforms(inst, mat, f, s, view, proj, camera, lights,
                                     env[0] if f.environment else None).items():

@@ -45,6 +45,23 @@ vec3 f_schlick(vec3 f0, float vh) {
     return f0 + (1.0 - f0) * (x2 * x2 * x);
 }
 
+#if defined(HAS_ENVIRONMENT) || defined(ENERGY_COMPENSATION)
+uniform sampler2D u_brdf_lut;      // (n.v, roughness) -> (A, B): the specular albedo is f0 * A + B
+#endif
+
+// ENERGY_COMPENSATION (an option, not glTF's model): the energy a single-scattering GGX lobe loses to light
+// that scatters more than once between microfacets, given back as Fdez-Aguera 2019 / Turquin 2019 and Filament
+// do: the specular lobe times 1 + f0 (1 / E - 1), E = A + B the directional albedo of a white metal from the
+// split-sum table. A white metal in a white furnace then reads 1 at every roughness (0.31 at roughness 1 without).
+vec3 energy_compensation(Surface s, float nv) {
+#ifdef ENERGY_COMPENSATION
+    vec2 ab = texture(u_brdf_lut, vec2(clamp(nv, 1e-4, 1.0), s.roughness)).rg;
+    return 1.0 + s.f0 * (1.0 / max(ab.x + ab.y, 1e-4) - 1.0);
+#else
+    return vec3(1.0);
+#endif
+}
+
 // One light's contribution (radiance x BRDF x n.l), the two lobes apart.
 void brdf_direct(Surface s, vec3 n, vec3 v, vec3 l, vec3 radiance, inout vec3 diffuse, inout vec3 specular) {
     float nl = clamp(dot(n, l), 0.0, 1.0);

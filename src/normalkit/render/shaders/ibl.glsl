@@ -2,7 +2,6 @@
 // diffuse from its irradiance in 9 spherical-harmonic coefficients (Ramamoorthi & Hanrahan), specular
 // from a chain of GGX-prefiltered maps (roughness = lod / max_lod) and the split-sum BRDF table (Karis).
 uniform sampler2D u_env_specular;  // level k holds roughness k / u_env_max_lod
-uniform sampler2D u_brdf_lut;      // (n.v, roughness) -> (A, B): the specular albedo is f0 * A + B
 uniform vec3 u_env_sh[9];          // irradiance / pi, ready to dot with the SH basis
 uniform float u_env_max_lod;
 uniform float u_env_intensity;
