@@ -346,7 +346,7 @@ def _mesh(payload):
                 tangents=arr("tangent", "<f4", 4), faces=arr("index", "<u4", 3).astype(np.int64), material=0)
 
 
-def _moderngl_frame(session, mesh, *, pbr: dict | None = None) -> np.ndarray:
+def _moderngl_frame(session, mesh, *, pbr: dict | None = None, energy_compensation: bool = False) -> np.ndarray:
     """The same scene through `normalkit render`'s renderer: the mesh the page drew, its textures, camera, light."""
     pytest.importorskip("moderngl")
     from normalkit.render import Camera, Light, Renderer, RenderSettings
@@ -370,6 +370,7 @@ def _moderngl_frame(session, mesh, *, pbr: dict | None = None) -> np.ndarray:
         from normalkit.render import default_lights
 
         settings.shading = "pbr"
+        settings.energy_compensation = energy_compensation
         settings.lights = [Light(vector=light, intensity=default_lights("pbr")[0].intensity)]
     return Renderer().render(scene, settings).pixels
 
@@ -407,6 +408,13 @@ def test_the_webgl2_pbr_render_agrees_with_normalkit_render(page, server):
     assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
     phong = _moderngl_frame(server[1], sphere)  # and it is not the Blinn-Phong picture
     assert _compare(phong, got)[1] > 4.0
+    rough = {"metallic": 1.0, "roughness": 0.9}  # energy compensation: the same GLSL, the same picture
+    ref = _moderngl_frame(server[1], sphere, pbr=rough, energy_compensation=True)
+    got = _browser_frame(page, lighting="pbr", energyCompensation=True, **rough)
+    covered, mean, within = _compare(ref, got)
+    assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
+    plain = _browser_frame(page, lighting="pbr", **rough)
+    assert _compare(plain, got)[1] > 2.0  # and it changes the rough metal
     assert page.problems == []
 
 

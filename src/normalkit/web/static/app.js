@@ -348,7 +348,8 @@ function settings() {
            ambient: 0.05, specular: Number($("specular").value), shininess: 48, shading: $("shading").value,
            frame: $("frame").value, debug: $("debug").value, uvScale: [uv, uv], yFlip: $("y").value === "directx",
            ignoreW: $("ignore_w").checked, lighting: $("lighting").value, metallic: Number($("metallic").value),
-           roughness: Number($("roughness").value), ...window.studio.overrides };
+           roughness: Number($("roughness").value), energyCompensation: $("energy").checked,
+           ...window.studio.overrides };
 }
 
 async function draw() {
@@ -384,7 +385,7 @@ async function draw3d() {
 function lightingControls() {  // the sliders that mean something for the chosen lighting
   const pbr = $("lighting").value === "pbr";
   $("specular").disabled = pbr;
-  $("metallic").disabled = $("roughness").disabled = !pbr;
+  $("metallic").disabled = $("roughness").disabled = $("energy").disabled = !pbr;
 }
 
 let userMesh = null;  // the user's model (its payload), listed in the Mesh dropdown once loaded
@@ -508,7 +509,7 @@ function wire() {
   });
   for (const b of document.querySelectorAll('[role="tab"]')) b.addEventListener("click", () => setView(b.dataset.view));
   for (const id of ["shading", "frame", "debug", "uv_scale", "elevation", "azimuth", "intensity", "specular",
-                    "ignore_w", "wipe", "lighting", "metallic", "roughness"]) $(id).addEventListener("input", () => draw());
+                    "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy"]) $(id).addEventListener("input", () => draw());
   $("lighting").addEventListener("input", lightingControls);
   $("mesh").addEventListener("change", () => loadMesh($("mesh").value));
   $("mesh_file").addEventListener("change", async () => {

@@ -190,6 +190,7 @@ export class Viewer {
     if (pbr) {
       defines.push("LIGHTING_PBR", "TONEMAP_NEUTRAL");
       if (this.environment) defines.push("HAS_ENVIRONMENT");
+      if (this.environment && s.energyCompensation) defines.push("ENERGY_COMPENSATION");  // the LUT is bound
     }
     const p = await this.program(defines);
     const w = this.canvas.width, h = this.canvas.height;
