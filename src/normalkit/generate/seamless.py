@@ -22,16 +22,21 @@ NOT_TILING = 3.0
 
 
 def seam_ratio(height: NDArray) -> float:
-    """Mean |difference| across the wrap seams over the mean |difference| of neighbouring texels (1: tiles)."""
-    h = np.asarray(height)
-    if h.ndim == 3:  # colour: the mean of its channels
-        h = h[..., :3].mean(axis=2)
-    h = np.asarray(h, np.float64)
-    if h.ndim != 2 or min(h.shape) < 3:
+    """Mean |difference| across the wrap seams over the mean |difference| of neighbouring texels (1: tiles).
+    Colour counts as the mean of its channels. Only the edges and every step-th row and column are read (and
+    converted): a 16384² upload costs a few MB here, not a float copy of the image."""
+    a = np.asarray(height)
+    if a.ndim not in (2, 3) or min(a.shape[:2]) < 3:
         return 1.0
-    seam = (np.abs(h[:, 0] - h[:, -1]).sum() + np.abs(h[0, :] - h[-1, :]).sum()) / (h.shape[0] + h.shape[1])
-    step = max(1, min(h.shape) // 256)  # neighbours on every step-th row and column: the same mean, cheaper
-    inner = (np.abs(np.diff(h[::step], axis=1)).mean() + np.abs(np.diff(h[:, ::step], axis=0)).mean()) / 2
+
+    def grey(x: NDArray) -> NDArray:
+        x = np.asarray(x, np.float64)
+        return x[..., :3].mean(axis=-1) if a.ndim == 3 else x
+
+    rows, cols = a.shape[:2]
+    seam = (np.abs(grey(a[:, 0]) - grey(a[:, -1])).sum() + np.abs(grey(a[0]) - grey(a[-1])).sum()) / (rows + cols)
+    step = max(1, min(rows, cols) // 256)  # neighbours on every step-th row and column: the same mean, cheaper
+    inner = (np.abs(np.diff(grey(a[::step]), axis=1)).mean() + np.abs(np.diff(grey(a[:, ::step]), axis=0)).mean()) / 2
     if inner <= 1e-12:
         return 1.0 if seam <= 1e-12 else float("inf")
     return float(seam / inner)

@@ -69,6 +69,8 @@ def map_cost(shape: tuple[int, ...], options: Any, max_size: int | None = None,
     elif surface in ("height", "curvature"):
         taps += 40
     extra = 0 if surface == "normal" else 24  # the float64 relief the surface maps are made from
+    if options.seamless:  # the height and its three shifted copies, in float64
+        extra += 40
     return float(texels) * taps, texels * (BYTES_PER_TEXEL + 8 * (len(weights) > 1) + extra)
 
 
