@@ -107,22 +107,29 @@ def _refit(t, idx, pal):  # pragma: no cover - compiled
     return min(255, max(0, int(np.floor(e0 + 0.5)))), min(255, max(0, int(np.floor(e1 + 0.5))))
 
 
+@numba.njit(inline="always", cache=True)
+def _try(t, other, power, n0, n1, best, b0, b1, pal, idx, best_idx):  # pragma: no cover - compiled
+    """The pair (n0, n1) if it costs less than the best so far (its indices into best_idx): (cost, e0, e1)."""
+    if n0 <= n1 or n0 > 255 or n1 < 0:
+        return best, b0, b1
+    c = _fit(t, other, n0, n1, power, pal, idx)
+    if c >= best:
+        return best, b0, b1
+    for k in range(16):
+        best_idx[k] = idx[k]
+    return c, n0, n1
+
+
 @numba.njit(cache=True)
 def _walk(t, other, power, b0, b1, best, pal, idx, best_idx, steps):  # pragma: no cover - compiled
     """From (b0, b1), move to the best pair within one step while one is better (at most ``steps`` moves)."""
     for _ in range(steps):
-        moved = False
         c0, c1 = b0, b1
         for d0 in range(-1, 2):
             for d1 in range(-1, 2):
-                n0, n1 = c0 + d0, c1 + d1
-                if (d0 == 0 and d1 == 0) or n0 > 255 or n1 < 0 or n0 <= n1:
-                    continue
-                c = _fit(t, other, n0, n1, power, pal, idx)
-                if c < best:
-                    best, b0, b1, moved = c, n0, n1, True
-                    for k in range(16):
-                        best_idx[k] = idx[k]
+                if d0 != 0 or d1 != 0:
+                    best, b0, b1 = _try(t, other, power, c0 + d0, c1 + d1, best, b0, b1, pal, idx, best_idx)
+        moved = b0 != c0 or b1 != c1
         if not moved:
             break
     return b0, b1, best
@@ -161,35 +168,17 @@ def _channel(t, other, power, quality, pal, idx, best_idx):  # pragma: no cover 
         span = hi - lo
         for i in range(3):
             for j in range(3):
-                if i == 0 and j == 0:
-                    continue
-                n0 = int(np.floor(hi - i * span / 12 + 0.5))
-                n1 = int(np.floor(lo + j * span / 12 + 0.5))
-                if n0 <= n1:
-                    continue
-                c = _fit(t, other, n0, n1, power, pal, idx)
-                if c < best:
-                    best, b0, b1 = c, n0, n1
-                    for k in range(16):
-                        best_idx[k] = idx[k]
+                if i != 0 or j != 0:
+                    best, b0, b1 = _try(t, other, power, int(np.floor(hi - i * span / 12 + 0.5)),
+                                        int(np.floor(lo + j * span / 12 + 0.5)), best, b0, b1, pal, idx, best_idx)
         r0, r1 = _refit(t, best_idx, pal)
-        if r0 > r1 and (r0 != b0 or r1 != b1):
-            c = _fit(t, other, r0, r1, power, pal, idx)
-            if c < best:
-                best, b0, b1 = c, r0, r1
-                for k in range(16):
-                    best_idx[k] = idx[k]
+        if r0 != b0 or r1 != b1:
+            best, b0, b1 = _try(t, other, power, r0, r1, best, b0, b1, pal, idx, best_idx)
         return _walk(t, other, power, b0, b1, best, pal, idx, best_idx, WALK)
     reach = 2 + int((hi - lo) / 8)  # best: every pair near the extremes
     for n0 in range(max(1, e0 - reach), min(255, e0 + 2) + 1):
         for n1 in range(max(0, e1 - 2), min(254, e1 + reach) + 1):
-            if n0 <= n1:
-                continue
-            c = _fit(t, other, n0, n1, power, pal, idx)
-            if c < best:
-                best, b0, b1 = c, n0, n1
-                for k in range(16):
-                    best_idx[k] = idx[k]
+            best, b0, b1 = _try(t, other, power, n0, n1, best, b0, b1, pal, idx, best_idx)
     return b0, b1, best
 
 
