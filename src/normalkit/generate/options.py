@@ -30,6 +30,10 @@ DETAIL_PRESETS: dict[str, tuple[float, ...]] = {
     "all": (0.2, 0.2, 0.2, 0.2, 0.2),
 }
 _SLIDER = "slider"
+#: The ranges of the surface maps' options (generate/surface.py checks its arguments against the same numbers)
+AO_RADIUS = (1, 1024)
+AO_DIRECTIONS = (4, 256)
+CURVATURE_BLUR_MAX = 64.0
 
 
 @dataclass(frozen=True)
@@ -67,10 +71,12 @@ class GenerateOptions(Options):
     bits: int = option(8, "integer output depth", choices=(8, 16), control={"label": "Bits", "panel": "download"})
     compression: int = option(1, "PNG deflate level (0 stores, 1 fast, 9 small)", lo=0, hi=9, metavar="LEVEL")
     # the maps beside the normal map (--height, --ao, --curvature: generate/surface.py), of the same relief
-    ao_radius: int = option(16, "ambient occlusion: how far a texel looks for its horizon", lo=1, hi=1024,
+    ao_radius: int = option(16, "ambient occlusion: how far a texel looks for its horizon", lo=AO_RADIUS[0],
+                            hi=AO_RADIUS[1],
                             unit="texels", metavar="TEXELS",
                             control={"widget": _SLIDER, "max": 128, "step": 1, "label": "AO radius", "panel": "maps"})
-    ao_directions: int = option(16, "ambient occlusion: horizon directions per texel", lo=4, hi=256, metavar="N",
+    ao_directions: int = option(16, "ambient occlusion: horizon directions per texel", lo=AO_DIRECTIONS[0],
+                                hi=AO_DIRECTIONS[1], metavar="N",
                                 control={"widget": _SLIDER, "min": 4, "max": 64, "step": 1, "label": "AO directions",
                                          "panel": "maps"})
     curvature_radius: float = option(8.0, "curvature: the bump radius written as full white (mid-grey is flat)",
@@ -78,7 +84,7 @@ class GenerateOptions(Options):
                                      control={"widget": _SLIDER, "min": 0.5, "max": 64, "step": 0.5,
                                               "label": "Curvature radius", "panel": "maps"})
     curvature_blur: float = option(1.0, "curvature: Gaussian smoothing of the relief first (8-bit terraces)", lo=0,
-                                   hi=64, unit="texels", metavar="SIGMA",
+                                   hi=CURVATURE_BLUR_MAX, unit="texels", metavar="SIGMA",
                                    control={"widget": _SLIDER, "max": 8, "step": 0.1, "label": "Curvature smoothing",
                                             "panel": "maps"})
 

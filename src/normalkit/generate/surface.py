@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NormalkitError
+from .options import AO_DIRECTIONS, AO_RADIUS, CURVATURE_BLUR_MAX
 
 
 @numba.njit(inline="always", cache=True)
@@ -74,11 +75,12 @@ def ambient_occlusion(height: NDArray, *, strength: float, radius: int = 16, dir
                       edges: str = "wrap") -> NDArray:
     """Horizon-based ambient occlusion of the relief ``strength * height`` (height in [0, 1]; module doc):
     float32 in [0, 1], 1 where the whole sky above the base surface is seen."""
-    if not (isinstance(radius, (int, np.integer)) and 1 <= radius <= 1024):
-        raise NormalkitError(f"ao_radius: expected a whole number of texels from 1 to 1024, got {radius!r}",
+    (r0, r1), (d0, d1) = AO_RADIUS, AO_DIRECTIONS
+    if not (isinstance(radius, (int, np.integer)) and r0 <= radius <= r1):
+        raise NormalkitError(f"ao_radius: expected a whole number of texels from {r0} to {r1}, got {radius!r}",
                              option="ao_radius")
-    if not (isinstance(directions, (int, np.integer)) and 4 <= directions <= 256):
-        raise NormalkitError(f"ao_directions: expected a whole number from 4 to 256, got {directions!r}",
+    if not (isinstance(directions, (int, np.integer)) and d0 <= directions <= d1):
+        raise NormalkitError(f"ao_directions: expected a whole number from {d0} to {d1}, got {directions!r}",
                              option="ao_directions")
     h = np.ascontiguousarray(np.asarray(height, np.float64) * float(strength))
     phi = (np.arange(directions) + 0.5) * (2 * np.pi / directions)  # no direction along an axis
@@ -125,8 +127,8 @@ def curvature_map(height: NDArray, *, strength: float, radius: float, blur: floa
     if not (math.isfinite(radius) and radius > 0):
         raise NormalkitError(f"curvature_radius: expected a positive number of texels, got {radius!r}",
                              option="curvature_radius")
-    if not (math.isfinite(blur) and 0 <= blur <= 64):
-        raise NormalkitError(f"curvature_blur: expected a sigma from 0 to 64 texels, got {blur!r}",
+    if not (math.isfinite(blur) and 0 <= blur <= CURVATURE_BLUR_MAX):
+        raise NormalkitError(f"curvature_blur: expected a sigma from 0 to {CURVATURE_BLUR_MAX:g} texels, got {blur!r}",
                              option="curvature_blur")
     h = np.asarray(height, np.float64)
     if blur > 0:
