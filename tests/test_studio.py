@@ -635,3 +635,28 @@ def test_a_slider_moving_on_a_large_image_paints_a_reduced_preview_then_the_full
     assert page.inner_text("#message").startswith("2048×2048 map on screen")
     page.wait_for_function("document.getElementById('command').value.includes('--strength 20')", timeout=30_000)
     assert page.problems == []
+
+
+def test_the_lit_planes_wipe_runs_across_the_plane_with_a_divider(page):
+    """The wipe's 0..1 spans the plane as drawn (not the canvas): at 0 all of the plane is mapped, at 1 none of
+    it, and a white divider marks where the halves meet."""
+    _use_rocks(page)
+    page.click("button[data-view='lit']")
+    page.wait_for_timeout(1500)
+
+    def at(value):
+        page.evaluate(f"() => {{ const w = document.getElementById('wipe'); w.value = '{value}';"
+                      " w.dispatchEvent(new Event('input')); }")
+        page.wait_for_timeout(600)
+        return _canvas(page).astype(int)
+
+    mapped, flat, half = at(0), at(1), at(0.5)
+    w = flat.shape[1]
+    cols = np.flatnonzero((flat[..., 3] > 0).any(0))  # the plane's columns (the background is transparent)
+    left, right = cols.min(), cols.max()
+    assert right - left > 0.3 * w
+    quarter = slice(left, left + (right - left) // 4)  # the plane's left quarter: the map shows there at 0
+    assert np.abs(mapped[:, quarter, :3] - flat[:, quarter, :3]).mean() > 2.0
+    white = np.flatnonzero((half[..., :3] > 250).all(2).mean(0) > 0.9)  # a full-height white line
+    assert white.size and abs(white.mean() - (left + right) / 2) < 0.02 * w, (white, left, right)
+    assert page.problems == []

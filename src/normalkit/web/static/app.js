@@ -368,10 +368,12 @@ async function draw3d() {
   if (window.studio.fixedSize) [w, h] = window.studio.fixedSize;
   if (c.width !== w || c.height !== h) { c.width = w; c.height = h; }
   const s = settings();
-  if (view === "lit") {  // the wipe: vertex normals left of it, the map right of it
-    const x = Number($("wipe").value);
+  if (view === "lit") {  // the wipe across the plane (not the canvas): vertex normals left of it, the map right
+    const [lo, hi] = viewer.screenSpanX(s);
+    const x = lo + Number($("wipe").value) * (hi - lo);
     await viewer.draw({ ...s, shading: "vertex", scissor: [0, x] });
     await viewer.draw({ ...s, scissor: [x, 1] }, { clear: false });
+    viewer.divider(x);
     $("gl_caption").textContent = "Left of the wipe: the plane lit with its surface normal only. Right: with the map. Drag the light with alt-drag or the sliders.";
   } else {
     await viewer.draw(s);

@@ -117,7 +117,13 @@ export class Viewer {
       gl.vertexAttribPointer(loc, size, gl.FLOAT, false, 0, 0);
       buffers.push(b);
     };
-    attrib(0, decode(payload.position, Float32Array), 3);
+    const position = decode(payload.position, Float32Array);
+    const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    for (let i = 0; i < position.length; i++) {
+      lo[i % 3] = Math.min(lo[i % 3], position[i]);
+      hi[i % 3] = Math.max(hi[i % 3], position[i]);
+    }
+    attrib(0, position, 3);
     attrib(1, decode(payload.normal, Float32Array), 3);
     attrib(2, decode(payload.uv, Float32Array), 2);
     attrib(3, decode(payload.tangent, Float32Array), 4);
@@ -127,7 +133,35 @@ export class Viewer {
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, index, gl.STATIC_DRAW);
     buffers.push(ib);
     gl.bindVertexArray(null);
-    this.mesh = { vao, buffers, count: index.length, name: payload.name, triangles: payload.triangles };
+    this.mesh = { vao, buffers, count: index.length, name: payload.name, triangles: payload.triangles, lo, hi };
+  }
+
+  // The mesh's extent across the canvas for the settings' camera, [x0, x1] in [0, 1] (its bounding box's
+  // corners projected as the draw projects them): where the lit plane's wipe runs.
+  screenSpanX(s) {
+    const w = this.canvas.width, h = this.canvas.height;
+    const dist = Math.hypot(...sub(s.eye, s.target));
+    const vp = multiply(perspective(s.fov, w / h, Math.max(dist * 0.01, 1e-4), dist * 10 + 10), lookAt(s.eye, s.target));
+    let x0 = 1, x1 = 0;
+    for (let k = 0; k < 8; k++) {
+      const p = [k & 1 ? this.mesh.hi[0] : this.mesh.lo[0], k & 2 ? this.mesh.hi[1] : this.mesh.lo[1],
+                 k & 4 ? this.mesh.hi[2] : this.mesh.lo[2]];
+      const cx = vp[0] * p[0] + vp[4] * p[1] + vp[8] * p[2] + vp[12];
+      const cw = vp[3] * p[0] + vp[7] * p[1] + vp[11] * p[2] + vp[15];
+      const x = Math.min(1, Math.max(0, (cx / cw + 1) / 2));
+      x0 = Math.min(x0, x); x1 = Math.max(x1, x);
+    }
+    return x1 > x0 ? [x0, x1] : [0, 1];
+  }
+
+  // A vertical line, two pixels wide, at x in [0, 1] of the canvas (the wipe's divider).
+  divider(x) {
+    const gl = this.gl, w = this.canvas.width;
+    gl.enable(gl.SCISSOR_TEST);
+    gl.scissor(Math.round(x * w) - 1, 0, 2, this.canvas.height);
+    gl.clearColor(1, 1, 1, 1);
+    gl.clear(gl.COLOR_BUFFER_BIT);
+    gl.disable(gl.SCISSOR_TEST);
   }
 
   // Renderer._upload: mipmapped RGBA, REPEAT, LINEAR_MIPMAP_LINEAR; colour as SRGB8_ALPHA8 (the GPU linearises
