@@ -119,6 +119,7 @@ class Instance:
     mesh: Mesh
     world: NDArray  #: (4, 4) float64, column vectors: p_world = world @ (p, 1)
     source: tuple[int, int] = (-1, -1)  #: (glTF mesh, primitive) it came from, or (-1, -1)
+    name: str = ""  #: the node's name (what an artist named the object), or ""
 
 
 @dataclass

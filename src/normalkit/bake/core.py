@@ -34,6 +34,7 @@ class BakeReport:
     samples: int
     seconds: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    maps: dict = field(default_factory=dict)  #: per other map: its range and settings
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -48,25 +49,35 @@ class BakeResult:
     report: BakeReport
     low: Mesh  #: the low-poly as baked: with the normals and tangents the map belongs to
     high: HighPoly  #: the high-poly's BVH, for verify_bake without building it again
+    maps: dict[str, NDArray] = field(default_factory=dict)  #: the other maps asked for, (H, W, C) float32
 
 
-def merge_high(highs: Mesh | list[Mesh]) -> HighPoly:
-    """One BVH for one or several high-poly meshes (face normals where a mesh has no normals)."""
+def merge_high(highs: Mesh | list[Mesh], materials: list[str] | None = None) -> HighPoly:
+    """One BVH for one or several high-poly meshes (face normals where a mesh has no normals); each mesh is a
+    part, named by its ``name`` (for ``id`` maps and name matching); ``materials`` names each mesh's material
+    (default: "material <its index>")."""
     meshes = [highs] if isinstance(highs, Mesh) else list(highs)
+    if materials is None:
+        materials = ["" if m.material is None else f"material {m.material}" for m in meshes]
     if not meshes or sum(len(m.faces) for m in meshes) == 0:
         raise NormalkitError("high: no high-poly triangles given")
     offs = np.cumsum([0] + [len(m.positions) for m in meshes[:-1]])
     pos = np.concatenate([m.positions for m in meshes])
     faces = np.concatenate([m.faces + o for m, o in zip(meshes, offs, strict=True)])
+    names = tuple(dict.fromkeys(m.name for m in meshes))
+    mat_names = tuple(dict.fromkeys(materials))
+    part = np.concatenate([np.full(len(m.faces), names.index(m.name), np.int32) for m in meshes])
+    material = np.concatenate([np.full(len(m.faces), mat_names.index(k), np.int32)
+                               for m, k in zip(meshes, materials, strict=True)])
+    normals = None
     if all(m.normals is not None for m in meshes):
-        return HighPoly(pos, faces, np.concatenate([m.normals for m in meshes if m.normals is not None]))
-    if any(m.normals is not None for m in meshes):
+        normals = np.concatenate([m.normals for m in meshes if m.normals is not None])
+    elif any(m.normals is not None for m in meshes):
         from ..mesh import vertex_normals
 
         normals = np.concatenate([m.normals if m.normals is not None else vertex_normals(m.positions, m.faces)
                                   for m in meshes])
-        return HighPoly(pos, faces, normals)
-    return HighPoly(pos, faces, None)
+    return HighPoly(pos, faces, normals, part=part, names=names, materials=mat_names, material=material)
 
 
 @dataclass
@@ -99,32 +110,29 @@ def sample_surface(low: Mesh, tri: NDArray, bary: NDArray, *, extrusion: float, 
 
 
 def trace(high: HighPoly, s: SurfaceSamples, max_distance: float, counts: dict[str, int],
-          progress=None) -> tuple[NDArray, NDArray]:
-    """High-poly normals seen from the samples: inward ray, then outward, then the nearest point.
+          progress=None) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """The high-poly point each sample sees: inward ray, then outward, then the nearest point.
 
-    Returns (normals (n, 3), miss (n,) bool: no ray hit, value from the nearest point)."""
+    Returns (normals (n, 3), miss (n,) bool: no ray hit, value from the nearest point, triangle (n,),
+    barycentrics (n, 3)) on the high-poly."""
     n = len(s.p)
-    normals = np.empty((n, 3))
     tri, bary, _ = high.cast(s.origin, s.direction, s.length)
-    hit = tri >= 0
-    if hit.any():
-        normals[hit] = high.normal_at(tri[hit], bary[hit])
-    missed = np.nonzero(~hit)[0]
+    tri = tri.astype(np.int64)
+    missed = np.nonzero(tri < 0)[0]
     if len(missed):  # look outward, beyond the extrusion
-        tri, bary, _ = high.cast(s.origin[missed], -s.direction[missed], np.full(len(missed), max_distance))
-        ok = tri >= 0
-        normals[missed[ok]] = high.normal_at(tri[ok], bary[ok])
+        t2, b2, _ = high.cast(s.origin[missed], -s.direction[missed], np.full(len(missed), max_distance))
+        ok = t2 >= 0
+        tri[missed[ok]], bary[missed[ok]] = t2[ok], b2[ok]
         counts["outward"] += int(ok.sum())
         missed = missed[~ok]
     if len(missed):
-        tri, bary = high.nearest(s.p[missed])
-        normals[missed] = high.normal_at(tri, bary)
+        tri[missed], bary[missed] = high.nearest(s.p[missed])
         counts["nearest"] += len(missed)
     miss = np.zeros(n, bool)
     miss[missed] = True
     if progress is not None:
         progress.update(n)
-    return normals, miss
+    return high.normal_at(tri, bary), miss, tri, bary
 
 
 def transfer(s: SurfaceSamples, n_high: NDArray, *, space: str, frame: str) -> NDArray:
@@ -183,9 +191,99 @@ def default_distances(low: Mesh, extrusion: float | None, max_distance: float | 
             0.04 * diag if max_distance is None else float(max_distance))
 
 
+@dataclass(frozen=True)
+class MapSettings:
+    """What the maps beside the normal map need (normalkit.bake.maps): which ones, and their ray settings."""
+
+    maps: tuple[str, ...] = ()  #: names from normalkit.bake.maps.BAKE_MAPS
+    rays: int = 64  #: hemisphere rays per sample (ao, bent_normals, thickness)
+    ao_distance: float | None = None  #: default 10 % of the low-poly's bounding-box diagonal
+    ao_low: bool = False  #: the low-poly occludes too
+    thickness_distance: float | None = None  #: default 10 % of the diagonal
+    id_by: str = "mesh"  #: "mesh" (part names) or "material"
+
+    def check(self) -> None:
+        from .maps import BAKE_MAPS
+
+        for name in self.maps:
+            if name not in BAKE_MAPS:
+                raise NormalkitError(f"{name}: not a map bake writes; expected one of {', '.join(BAKE_MAPS)}",
+                                     option=name)
+        if not 1 <= self.rays <= 4096:
+            raise NormalkitError(f"ao_rays: expected 1 to 4096, got {self.rays}", option="ao_rays")
+        for name in ("ao_distance", "thickness_distance"):
+            v = getattr(self, name)
+            if v is not None and (not np.isfinite(v) or v <= 0):
+                raise NormalkitError(f"{name}: expected a distance > 0, got {v}", option=name)
+        if self.id_by not in ("mesh", "material"):
+            raise NormalkitError(f"id_by: expected mesh or material, got {self.id_by!r}", option="id_by")
+
+
+def _groups(hp: HighPoly, low_part: NDArray, low_names: tuple[str, ...], match_names: bool,
+            notes: list[str]) -> tuple[list[HighPoly], NDArray]:
+    """The BVHs rays are cast against and, per low-poly triangle, which one: all high-poly parts, or with
+    ``match_names`` the parts of the same bake group (normalkit.bake.maps.match_key); a low-poly part without
+    high-poly parts of its group sees all of them."""
+    if not match_names:
+        return [hp], np.zeros(len(low_part), np.int64)
+    from .maps import match_key
+
+    keys = [match_key(n) for n in hp.names]
+    groups: list[HighPoly] = []
+    index: dict[str, int] = {}
+    for key in dict.fromkeys(keys):
+        parts = [i for i, k in enumerate(keys) if k == key]
+        index[key] = len(groups)
+        groups.append(hp.subset(np.nonzero(np.isin(hp.part, parts))[0]))
+    which = np.empty(len(low_names), np.int64)
+    lonely = []
+    for i, name in enumerate(low_names):
+        g = index.get(match_key(name))
+        if g is None:
+            lonely.append(name)
+            g = len(groups)
+        which[i] = g
+    if lonely:
+        groups.append(hp)
+        notes.append(f"match_names: no high-poly part matches {', '.join(map(repr, lonely[:5]))}"
+                     f"{' ...' if len(lonely) > 5 else ''}: baked against all high-poly parts")
+    return groups, which[low_part]
+
+
+def _extra(hp: HighPoly, s: SurfaceSamples, tri: NDArray, bary: NDArray, n_high: NDArray, seeds: NDArray,
+           settings: MapSettings, *, ao_distance: float, thickness_distance: float, space: str, frame: str,
+           low: Mesh) -> dict[str, NDArray]:
+    """The requested maps' values at the samples, from the high-poly points the bake's rays found."""
+    from .maps import RAY_MAPS, hemisphere
+
+    want = settings.maps
+    out: dict[str, NDArray] = {}
+    x = hp.point_at(tri, bary) if any(m in want for m in ("height", *RAY_MAPS)) else None
+    if "object_normals" in want:
+        out["object_normals"] = n_high
+    if "height" in want and x is not None:
+        out["height"] = np.einsum("nc,nc->n", x - s.p, -s.direction.astype(np.float64))[:, None]
+    geo = hp.face_normals[tri].astype(np.float64) if x is not None else None
+    if ("ao" in want or "bent_normals" in want) and x is not None and geo is not None:
+        scene = hp.occluders(low.positions, low.faces) if settings.ao_low else None
+        ao, bent = hemisphere(hp, x, n_high, geo, seeds, rays=settings.rays, distance=ao_distance, scene=scene)
+        if "ao" in want:
+            out["ao"] = ao[:, None]
+        if "bent_normals" in want:
+            out["bent_normals"] = transfer(s, bent, space=space, frame=frame)
+    if "thickness" in want and x is not None and geo is not None:
+        out["thickness"] = hemisphere(hp, x, n_high, geo, seeds, rays=settings.rays, distance=thickness_distance,
+                                      inward=True)[0][:, None]
+    if "curvature" in want:
+        out["curvature"] = np.einsum("nk,nk->n", bary, hp.curvature[hp.faces[tri]])[:, None]
+    if "id" in want:
+        out["id"] = (hp.part if settings.id_by == "mesh" else hp.material)[tri].astype(np.float64)[:, None]
+    return out
+
+
 def bake_normals(
-    high: Mesh | list[Mesh],
-    low: Mesh,
+    high: Mesh | list[Mesh] | HighPoly,
+    low: Mesh | list[Mesh],
     *,
     size: int | tuple[int, int] = 1024,
     extrusion: float | None = None,
@@ -197,6 +295,8 @@ def bake_normals(
     frame: str = "mikktspace",
     y: str = "opengl",
     progress: IO[str] | None = None,
+    maps: MapSettings | None = None,
+    match_names: bool = False,
 ) -> BakeResult:
     """Bake the high-poly's normals into the low-poly's UV layout (UV set 0).
 
@@ -209,12 +309,28 @@ def bake_normals(
     jittered samples per texel are averaged; uncovered texels take the nearest covered value up to
     ``padding`` texels away. ``y`` is the green convention of the returned map ('opengl', Y+, is normalkit's
     own; 'directx' negates Y). ``progress`` (a stream) shows a progress bar of the rays.
+
+    ``maps`` adds the maps of :data:`normalkit.bake.maps.BAKE_MAPS` from the same hits (``result.maps``).
+    ``high`` and ``low`` may be lists of meshes, the parts of one model: with ``match_names`` a low-poly part
+    takes rays only from the high-poly parts of its name (``body_low`` from ``body_high``).
     """
     from ..conventions import parse_green
+    from ..mesh import merge
 
+    settings = maps or MapSettings()
+    settings.check()
     y_sign = parse_green(y).y_sign
+    low_parts = [low] if isinstance(low, Mesh) else list(low)
+    if not low_parts:
+        raise NormalkitError("low: no low-poly mesh given")
+    low_names = tuple(m.name for m in low_parts)
+    low_part = np.concatenate([np.full(len(m.faces), i, np.int64) for i, m in enumerate(low_parts)])
+    low = low_parts[0] if len(low_parts) == 1 else merge(low_parts, name=low_parts[0].name)
     w, h = check_inputs(low, size, samples, padding, space, frame, extrusion, max_distance, cage)
     extrusion, max_distance = default_distances(low, extrusion, max_distance)
+    diag = float(np.linalg.norm(np.subtract(*low.bounds()[::-1]))) or 1.0
+    ao_distance = settings.ao_distance or 0.1 * diag
+    thickness_distance = settings.thickness_distance or 0.1 * diag
     seconds: dict[str, float] = {}
     notes: list[str] = []
     t0 = time.perf_counter()
@@ -231,9 +347,15 @@ def bake_normals(
         low, _ = compute_tangents(low)
         notes.append("low-poly tangents were missing: computed MikkTSpace tangents (save the low-poly with them)")
     hp = high if isinstance(high, HighPoly) else merge_high(high)
+    groups, low_group = _groups(hp, low_part, low_names, match_names, notes)
     seconds["bvh"] = time.perf_counter() - t0
 
-    acc = np.zeros((h, w, 3))
+    from .maps import CHANNELS
+
+    wanted = ("normal", *settings.maps)
+    acc = {name: np.zeros((h, w, CHANNELS[name])) for name in wanted if name != "id"}
+    ids = np.full((h, w), -1, np.int64) if "id" in wanted else None
+    count = np.zeros((h, w), np.int32)
     covered = np.zeros((h, w), bool)
     inside_any = np.zeros((h, w), bool)
     miss = np.zeros((h, w), bool)
@@ -257,22 +379,46 @@ def bake_normals(
         t = time.perf_counter()
         flat_tri, flat_bary = tri.reshape(-1), bary.reshape(-1, 3)
 
-        def job(a: int, b: int, sel=sel, flat_tri=flat_tri, flat_bary=flat_bary) -> tuple[int, int, NDArray, NDArray]:
+        def job(a: int, b: int, sel=sel, flat_tri=flat_tri, flat_bary=flat_bary,
+                k=k) -> tuple[int, int, dict[str, NDArray], NDArray]:
             idx = sel[a:b]
-            s = sample_surface(low, flat_tri[idx], flat_bary[idx], extrusion=extrusion, max_distance=max_distance,
-                               cage=cage)
+            group = low_group[flat_tri[idx]]
+            values: dict[str, NDArray] = {}
+            missed = np.zeros(len(idx), bool)
             local = {"outward": 0, "nearest": 0}
-            n_high, missed = trace(hp, s, max_distance, local, bar)
+            for g in np.unique(group):
+                part = np.nonzero(group == g)[0] if len(groups) > 1 else slice(None)
+                gi = idx[part]
+                s = sample_surface(low, flat_tri[gi], flat_bary[gi], extrusion=extrusion, max_distance=max_distance,
+                                   cage=cage)
+                n_high, m, htri, hbary = trace(groups[g], s, max_distance, local, bar)
+                got = {"normal": transfer(s, n_high, space=space, frame=frame)}
+                if settings.maps:
+                    got.update(_extra(groups[g], s, htri, hbary, n_high, gi * 64 + k, settings,
+                                      ao_distance=ao_distance, thickness_distance=thickness_distance, space=space,
+                                      frame=frame, low=low))
+                for name, v in got.items():
+                    if name not in values:
+                        values[name] = np.empty((len(idx), v.shape[1]))
+                    values[name][part] = v
+                missed[part] = m
             for key in counts:
                 counts[key] += local[key]
-            return a, b, transfer(s, n_high, space=space, frame=frame), missed
+            return a, b, values, missed
 
         # texel-order chunks, two at a time: the kernels release the GIL and Embree's rays stay coherent
         with ThreadPoolExecutor(2) as pool:
             chunks = [(a, min(len(sel), a + CHUNK)) for a in range(0, len(sel), CHUNK)]
-            for a, b, m, missed in pool.map(lambda ab: job(*ab), chunks):
+            for a, b, values, missed in pool.map(lambda ab: job(*ab), chunks):
                 idx = sel[a:b]
-                acc.reshape(-1, 3)[idx] += m
+                for name, v in values.items():
+                    if name == "id" and ids is not None:
+                        flat = ids.reshape(-1)
+                        fresh = flat[idx] < 0
+                        flat[idx[fresh]] = v[fresh, 0].astype(np.int64)
+                    else:
+                        acc[name].reshape(-1, v.shape[1])[idx] += v
+                count.reshape(-1)[idx] += 1
                 miss.reshape(-1)[idx[missed]] = True
         covered.reshape(-1)[sel] = True
         inside_any |= inside
@@ -280,17 +426,9 @@ def bake_normals(
     if bar is not None:
         bar.close()
     t = time.perf_counter()
-    length = np.linalg.norm(acc, axis=-1, keepdims=True)
-    normals = np.zeros((h, w, 3), np.float32)
-    normals[..., 2] = 1.0
-    np.divide(acc, length, out=normals, where=covered[..., None] & (length > 0), casting="unsafe")
-    if padding > 0 and covered.any() and not covered.all():
-        from scipy.ndimage import distance_transform_edt
-
-        dist, (ii, jj) = distance_transform_edt(~covered, return_indices=True)
-        fill = ~covered & (dist <= padding)
-        normals[fill] = normals[ii[fill], jj[fill]]
+    out = _finish(acc, ids, count, covered, padding)
     seconds["padding"] = time.perf_counter() - t
+    normals = out.pop("normal")
     n_inside = int(inside_any.sum())
     share = overlap_texels / max(n_inside, 1)
     if overlap_texels:
@@ -301,6 +439,60 @@ def bake_normals(
                      "extrusion): filled from the nearest high-poly point, marked in the miss mask")
     if y_sign < 0 and space == "tangent":
         normals[..., 1] *= -1.0
+        if "bent_normals" in out:
+            out["bent_normals"][..., 1] *= -1.0
     report = BakeReport((w, h), int(covered.sum()), n_inside, int(miss.sum()), counts, share, extrusion, max_distance,
                         samples, {k: round(v, 3) for k, v in seconds.items()}, notes)
-    return BakeResult(normals, covered, inside_any, miss, report, low, hp)
+    if settings.maps:
+        report.maps = _map_report(out, covered, settings, ao_distance, thickness_distance, hp)
+    return BakeResult(normals, covered, inside_any, miss, report, low, hp, out)
+
+
+def _finish(acc: dict[str, NDArray], ids: NDArray | None, count: NDArray, covered: NDArray,
+            padding: int) -> dict[str, NDArray]:
+    """Per map: the mean of its samples (unit vectors renormalised), float32, padded from the nearest covered
+    texel up to ``padding`` texels; texels beyond hold the map's neutral value."""
+    from .maps import NEUTRAL
+
+    out: dict[str, NDArray] = {}
+    n = np.maximum(count, 1)[..., None]
+    for name, a in acc.items():
+        neutral = np.asarray(NEUTRAL[name], np.float32)
+        v = np.empty(a.shape, np.float32)
+        v[...] = neutral
+        if a.shape[-1] == 3:
+            length = np.linalg.norm(a, axis=-1, keepdims=True)
+            np.divide(a, length, out=v, where=covered[..., None] & (length > 0), casting="unsafe")
+        else:
+            np.divide(a, n, out=v, where=covered[..., None], casting="unsafe")
+        out[name] = v
+    if ids is not None:
+        out["id"] = ids.astype(np.float32)[..., None]
+    if padding > 0 and covered.any() and not covered.all():
+        from scipy.ndimage import distance_transform_edt
+
+        dist, (ii, jj) = distance_transform_edt(~covered, return_indices=True)
+        fill = ~covered & (dist <= padding)
+        for v in out.values():
+            v[fill] = v[ii[fill], jj[fill]]
+    return out
+
+
+def _map_report(out: dict[str, NDArray], covered: NDArray, settings: MapSettings, ao_distance: float,
+                thickness_distance: float, hp: HighPoly) -> dict:
+    """What each map needs to be read: ranges and the settings it was made with."""
+    rep: dict = {}
+    for name, v in out.items():
+        entry: dict = {}
+        vals = v[covered]
+        if name in ("height", "curvature") and len(vals):
+            entry["min"], entry["max"] = float(vals.min()), float(vals.max())
+        if name in ("ao", "bent_normals"):
+            entry.update(rays=settings.rays, distance=ao_distance, low_occludes=settings.ao_low)
+        if name == "thickness":
+            entry.update(rays=settings.rays, distance=thickness_distance)
+        if name == "id":
+            names = hp.names if settings.id_by == "mesh" else hp.materials
+            entry.update(by=settings.id_by, names=list(names))
+        rep[name] = entry
+    return rep

@@ -13,7 +13,9 @@ class HighPoly:
     """The high-poly surface: a BVH and the normals to read at hits (interpolated vertex normals, or face
     normals for a mesh without them, i.e. flat-shaded)."""
 
-    def __init__(self, positions: NDArray, faces: NDArray, normals: NDArray | None):
+    def __init__(self, positions: NDArray, faces: NDArray, normals: NDArray | None, *, part: NDArray | None = None,
+                 names: tuple[str, ...] = ("",), materials: tuple[str, ...] = ("",),
+                 material: NDArray | None = None):
         from embreex import rtcore_scene
         from embreex.mesh_construction import TriangleMesh
 
@@ -26,6 +28,54 @@ class HighPoly:
         self.scene = rtcore_scene.EmbreeScene()
         TriangleMesh(self.scene, self.positions, self.faces)
         self._tree: Any = None  # a scipy cKDTree of triangle centroids, built on first use
+        #: per triangle: the part (index into ``names``) and material (index into ``materials``) it belongs to
+        self.part = np.zeros(len(self.faces), np.int32) if part is None else np.asarray(part, np.int32)
+        self.names = tuple(names)
+        self.material = np.zeros(len(self.faces), np.int32) if material is None else np.asarray(material, np.int32)
+        self.materials = tuple(materials)
+        span = self.positions.max(axis=0) - self.positions.min(axis=0) if len(self.positions) else np.zeros(3)
+        self.scale = float(np.linalg.norm(span.astype(np.float64))) or 1.0  #: the bounding box's diagonal
+        self._curvature: NDArray | None = None
+        self._occluders: Any = None
+
+    def subset(self, triangles: NDArray) -> HighPoly:
+        """The high-poly made of some of its triangles (a bake group), with their parts and materials."""
+        used, faces = np.unique(self.faces[triangles], return_inverse=True)
+        return HighPoly(self.positions[used], faces.reshape(-1, 3), None if self.normals is None else
+                        self.normals[used], part=self.part[triangles], names=self.names,
+                        materials=self.materials, material=self.material[triangles])
+
+    def point_at(self, tri: NDArray, bary: NDArray) -> NDArray:
+        """Surface points at (triangle, barycentrics), float64."""
+        p = self.positions[self.faces[tri]].astype(np.float64)
+        return np.einsum("nk,nkc->nc", bary, p)
+
+    @property
+    def curvature(self) -> NDArray:
+        """Mean curvature per vertex (normalkit.bake.maps.vertex_curvature), computed on first use."""
+        if self._curvature is None:
+            from .maps import vertex_curvature
+
+            normals = self.normals
+            if normals is None:
+                from ..mesh import vertex_normals
+
+                normals = vertex_normals(self.positions, self.faces)
+            self._curvature = vertex_curvature(self.positions, self.faces, normals)
+        return self._curvature
+
+    def occluders(self, low_positions: NDArray, low_faces: NDArray) -> Any:
+        """A BVH of the high-poly and the low-poly together (AO with the low-poly as an occluder)."""
+        if self._occluders is None:
+            from embreex import rtcore_scene
+            from embreex.mesh_construction import TriangleMesh
+
+            scene = rtcore_scene.EmbreeScene()
+            TriangleMesh(scene, self.positions, self.faces)
+            TriangleMesh(scene, np.ascontiguousarray(low_positions, np.float32),
+                         np.ascontiguousarray(low_faces, np.int32))
+            self._occluders = scene
+        return self._occluders
 
     def cast(self, origins: NDArray, directions: NDArray, lengths: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Nearest hits: (triangle (n,) int32, -1 on a miss; barycentrics (n, 3); distance (n,))."""

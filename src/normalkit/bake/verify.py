@@ -69,7 +69,7 @@ def verify_bake(normal_map: NDArray, high: Mesh | list[Mesh] | HighPoly, low: Me
     hp = high if isinstance(high, HighPoly) else merge_high(high)
     tri, bary = sample_points(low, points, seed)
     s = sample_surface(low, tri, bary, extrusion=extrusion, max_distance=max_distance, cage=cage)
-    truth, _ = trace(hp, s, max_distance, {"outward": 0, "nearest": 0})
+    truth = trace(hp, s, max_distance, {"outward": 0, "nearest": 0})[0]
     uv = np.einsum("ij,ijk->ik", bary, low.uvs[0][low.faces[tri]].astype(np.float64))
     m, rows, cols = bilinear(normal_map, uv[:, 0], uv[:, 1])
     shown = perturb_normal(s.vn, s.vt, s.w, m, frame=frame) if space == "tangent" else \

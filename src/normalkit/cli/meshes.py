@@ -66,13 +66,18 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
 
 
 def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
+    from ..bake import maps
     from ..bake._kernels import normal_at_kernel, surface_kernel, to_tangent_kernel
 
     op = OPERATIONS["bake"]
     options = op.options.from_namespace(args)
-    note_compiling(err, surface_kernel, normal_at_kernel, to_tangent_kernel)
+    also = {name: getattr(args, f"{name}_out") for name in maps.BAKE_MAPS if getattr(args, f"{name}_out")}
+    kernels = [surface_kernel, normal_at_kernel, to_tangent_kernel]
+    if any(name in maps.RAY_MAPS for name in also):
+        kernels += [maps.hemisphere_kernel, maps.occlusion_kernel, maps.distance_kernel]
+    note_compiling(err, *kernels)
     result = op.run({"high": args.high, "low": args.low, "cage": args.cage}, args.output, options,
-                    overwrite=args.force, report=args.report, progress=err)
+                    overwrite=args.force, report=args.report, progress=err, also=also)
     return show(result, out, err)
 
 
@@ -96,12 +101,20 @@ def add_parsers(sub) -> None:
     i.set_defaults(func=cmd_info)
 
     k = sub.add_parser("bake", help=OPERATIONS["bake"].help,
-                       epilog="example:\n  normalkit bake --high sculpt.glb --low game.glb -o game_n.png "
-                              "--size 2048 --verify")
+                       epilog="examples:\n  normalkit bake --high sculpt.glb --low game.glb -o game_n.png "
+                              "--size 2048 --verify\n"
+                              "  normalkit bake --high sculpt.glb --low game.glb -o n.png --ao ao.png --curvature "
+                              "c.png --height h.png   # one set of rays\n"
+                              "  normalkit bake --high parts_high.glb --low parts_low.glb -o n.png --match-names")
     k.add_argument("--high", nargs="+", required=True, metavar="HIGH", help="high-poly mesh file(s)")
     k.add_argument("--low", required=True, metavar="LOW", help="low-poly mesh file (its UV set 0 is baked into)")
     k.add_argument("--cage", metavar="CAGE", help="a mesh with the low-poly's topology; rays start on it")
     k.add_argument("-o", "--output", required=True, help=".png/.tga/.tif, or .exr/.npy for float32")
+    from ..bake.maps import BAKE_MAPS
+
+    g = k.add_argument_group("other maps from the same rays (each a file: .png/.tif, .exr/.npy for float32)")
+    for name, what in BAKE_MAPS.items():  # outputs, as -o is: not options of the bake
+        g.add_argument("--" + name.replace("_", "-"), dest=f"{name}_out", metavar="FILE", help=f"also write {what}")
     add_options(k, OPERATIONS["bake"].options)
     k.add_argument("--report", metavar="REPORT.json", help="write texels covered, misses, fall-backs, seconds")
     force_option(k)

@@ -59,7 +59,7 @@ def _instance(path: Path, ts, node) -> Instance | None:
         mesh = Mesh(positions=g.vertices, faces=g.faces, normals=normals, uvs=uvs, material=0, name=str(name))
     except NormalkitError as exc:
         raise NormalkitError(f"{path}: {exc}") from None
-    return Instance(mesh, np.asarray(world, float), (-1, -1))
+    return Instance(mesh, np.asarray(world, float), (-1, -1), name=str(node))
 
 
 def _precheck(path: Path) -> None:

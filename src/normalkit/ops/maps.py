@@ -166,18 +166,20 @@ def map_suffixes(name: str) -> tuple[str, ...]:
     return tuple(x for x in WRITE_SUFFIXES if x not in COMPRESSED_SUFFIXES)
 
 
-def _surface_outputs(also: Mapping[str, PathLike] | None, dst: Path, overwrite: bool) -> dict[str, Path]:
-    """The extra outputs, checked before any work: known names, writable, none the same file as another."""
+def extra_outputs(also: Mapping[str, PathLike] | None, dst: Path, overwrite: bool,
+                  known: Mapping[str, str] = SURFACE_MAPS, what: str = "generate") -> dict[str, Path]:
+    """The extra outputs of ``what``, checked before any work: known names, writable, none the same file as
+    another."""
     out: dict[str, Path] = {}
     seen = {os.path.realpath(dst): "-o"}
     for name, path in (also or {}).items():
         if path in (None, ""):
             continue
-        if name not in SURFACE_MAPS:
-            raise NormalkitError(f"{name}: not a map generate writes; expected one of {', '.join(SURFACE_MAPS)}",
+        if name not in known:
+            raise NormalkitError(f"{name}: not a map {what} writes; expected one of {', '.join(known)}",
                                  option=name)
         suffixes = map_suffixes(name)
-        flag = f"--{name}"  # an output, named as the command line spells it (as -o is)
+        flag = "--" + name.replace("_", "-")  # an output, named as the command line spells it (as -o is)
         p = check_output(path, suffixes=suffixes, overwrite=overwrite, option=flag)
         real = os.path.realpath(p)
         if real in seen:
@@ -246,7 +248,7 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
     from ..io import COMPRESSED_SUFFIXES, FLOAT_SUFFIXES, WRITE_SUFFIXES, convention_meta, read_image, write_image
 
     dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
-    extra = _surface_outputs(also, dst, overwrite)
+    extra = extra_outputs(also, dst, overwrite)
     suffix = dst.suffix.lower()
     compressed = suffix in COMPRESSED_SUFFIXES  # encoded from the float vectors
     integer = suffix not in FLOAT_SUFFIXES and not compressed  # quantised in the same pass

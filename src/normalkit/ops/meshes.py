@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -45,6 +46,20 @@ class BakeOptions(Options):
     bits: int = option(8, "integer output depth", choices=(8, 16))
     verify: bool = option(False, "measure the angular error as a renderer would show it")
     verify_points: int = option(1_000_000, "random surface points for --verify", lo=1, hi=100_000_000, metavar="N")
+    ao_rays: int = option(64, "hemisphere rays per sample for --ao, --bent-normals and --thickness", lo=1, hi=4096,
+                          metavar="N")
+    ao_distance: float | None = option(None, "how far AO rays look for occluders (default 10% of the low-poly's "
+                                       "bounding-box diagonal)", lo=0, lo_open=True, metavar="D", unit="scene units")
+    ao_low: bool = option(False, "the low-poly occludes AO rays too (by default only the high-poly does)")
+    thickness_distance: float | None = option(None, "thickness rays stop here; as thick reads 1 (default 10% of the "
+                                              "diagonal)", lo=0, lo_open=True, metavar="D", unit="scene units")
+    curvature_radius: float | None = option(None, "a convex sphere of this radius reads white in --curvature "
+                                            "(default 2% of the diagonal)", lo=0, lo_open=True, metavar="R",
+                                            unit="scene units")
+    id_by: str = option("mesh", "what --id colours: each high-poly part (mesh) or material", choices=("mesh",
+                                                                                                     "material"))
+    match_names: bool = option(False, "a low-poly part takes rays only from the high-poly parts of its name "
+                               "(body_low from body_high)")
 
 
 def tangent_kernels(method: str) -> tuple:
@@ -161,48 +176,79 @@ def _image_of(ref: Any) -> int | None:
     return None if ref is None else ref.image
 
 
-def scene_mesh(path: PathLike, what: str) -> Any:
-    """All primitives of a mesh file in world space, merged into one mesh (the UV set 0 they share)."""
+def scene_parts(path: PathLike, what: str) -> tuple[list[Any], list[str]]:
+    """The primitives of a mesh file in world space, each named by its node (else its mesh), and the names of
+    their materials: the parts of a bake (their UV set 0, which they share)."""
     from ..io import load_scene
-    from ..mesh import merge
 
     scene = load_scene(path)
     with naming(str(path)):
-        meshes = [inst.mesh.transformed(inst.world) for inst in scene.instances]
-        if len(meshes) == 1:
-            return meshes[0]
+        meshes = [inst.mesh.transformed(inst.world).with_(name=inst.name or inst.mesh.name or Path(path).stem)
+                  for inst in scene.instances]
         if len({(m.uv is None, m.normals is None) for m in meshes}) > 1:
             raise NormalkitError(f"the {what}'s primitives differ in their attributes; give them UVs and normals")
         if any((m.tangents is None) != (meshes[0].tangents is None) for m in meshes):
             meshes = [m.with_(tangents=None) for m in meshes]
-        return merge(meshes, name=Path(path).stem)
+    mats = scene.materials
+    materials = [mats[m.material].name or f"material {m.material}" if m.material is not None and
+                 0 <= m.material < len(mats) else "" for m in meshes]
+    return meshes, materials
+
+
+def scene_mesh(path: PathLike, what: str) -> Any:
+    """All primitives of a mesh file in world space, merged into one mesh (the UV set 0 they share)."""
+    from ..mesh import merge
+
+    meshes, _ = scene_parts(path, what)
+    return meshes[0] if len(meshes) == 1 else merge(meshes, name=Path(path).stem)
 
 
 def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOptions = BakeOptions(), *,  # noqa: B008
          cage: PathLike | None = None, report: PathLike | None = None, overwrite: bool = False,
-         progress: IO[str] | None = None) -> Result:
+         progress: IO[str] | None = None, also: Mapping[str, PathLike] | None = None) -> Result:
     """Bake the high-poly meshes' normals into the low-poly's tangent-space normal map (its UV set 0).
 
-    With ``verify`` the written texels are measured as a renderer would show them, before anything is written
-    (a failure leaves nothing). ``report`` (a .json file) receives the report; ``progress`` a progress bar."""
-    from ..bake import bake_normals, verify_bake
+    ``also`` writes the other maps of the same rays beside it (:data:`normalkit.bake.maps.BAKE_MAPS`:
+    ``{"ao": "ao.png", "curvature": "c.png"}``). With ``verify`` the written texels are measured as a renderer
+    would show them, before anything is written (a failure leaves nothing); every output is checked before the
+    work and a failure leaves none of them. ``report`` (a .json file) receives the report; ``progress`` a
+    progress bar."""
+    from ..bake import MapSettings, bake_normals, merge_high, verify_bake
+    from ..bake.maps import BAKE_MAPS
     from ..io import FLOAT_SUFFIXES, WRITE_SUFFIXES, write_normal_map
+    from .maps import extra_outputs
 
     o = options
     dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
     if dst.suffix.lower() == ".tga" and o.bits != 8:
         raise NormalkitError(f"output {dst}: TGA holds 8 bits per channel; use .png or .tif with --bits 16",
                              option="output", file=str(dst))
+    extra = extra_outputs(also, dst, overwrite, BAKE_MAPS, "bake")
+    for name, p in extra.items():
+        if p.suffix.lower() == ".tga" and o.bits != 8 and name != "height":
+            flag = "--" + name.replace("_", "-")
+            raise NormalkitError(f"{flag} {p}: TGA holds 8 bits per channel; use .png or .tif with --bits 16",
+                                 option=flag, file=str(p))
     if report is not None:
         check_output(report, suffixes=(".json",), overwrite=overwrite, option="report")
     t0 = time.perf_counter()
-    low_mesh = scene_mesh(low, "low-poly")
-    highs = [scene_mesh(h, "high-poly") for h in high]
+    low_parts, _ = scene_parts(low, "low-poly")
+    highs: list[Any] = []
+    materials: list[str] = []
+    for h in high:
+        meshes, mats = scene_parts(h, "high-poly")
+        highs += meshes
+        materials += mats
     cage_mesh = scene_mesh(cage, "cage") if cage else None
     load_s = time.perf_counter() - t0
+    settings = MapSettings(maps=tuple(extra), rays=o.ao_rays, ao_distance=o.ao_distance, ao_low=o.ao_low,
+                           thickness_distance=o.thickness_distance, id_by=o.id_by)
     with naming("bake"):
-        result = bake_normals(highs, low_mesh, size=o.size, extrusion=o.extrusion, max_distance=o.max_distance,
-                              cage=cage_mesh, samples=o.samples, padding=o.padding, progress=progress)
+        if len(low_parts) > 1 and not o.match_names:  # one mesh, as the cage and the tangents see it
+            low_parts = [scene_mesh(low, "low-poly")]
+        result = bake_normals(merge_high(highs, materials), low_parts, size=o.size, extrusion=o.extrusion,
+                              max_distance=o.max_distance, cage=cage_mesh, samples=o.samples, padding=o.padding,
+                              progress=progress, maps=settings, match_names=o.match_names)
     rep = result.report
     summary = rep.to_dict()
     lines = []
@@ -224,15 +270,79 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
                      f"{v.max_deg:.3f}; near island borders ({v.border_points} points): mean "
                      f"{v.border_mean_deg:.4f}, p99 {v.border_p99_deg:.4f}, max {v.border_max_deg:.3f}")
     t = time.perf_counter()
-    path = write_normal_map(dst, result.normals, bits=o.bits, y=o.y, overwrite=overwrite)
+    outputs: list[Path] = []
+    try:
+        outputs.append(Path(write_normal_map(dst, result.normals, bits=o.bits, y=o.y, overwrite=overwrite)))
+        for name, p in extra.items():
+            outputs.append(write_bake_map(p, name, result, o, summary["maps"][name], overwrite=overwrite))
+    except BaseException:  # all of them or none (an interrupt included)
+        for p in outputs:
+            p.unlink(missing_ok=True)
+        raise
     rep.seconds["load"] = round(load_s, 3)
     rep.seconds["write"] = round(time.perf_counter() - t, 3)
     summary["seconds"] = rep.seconds
-    outputs = [Path(path)]
     if report is not None:
         outputs.append(write_report(report, summary, dst, overwrite=overwrite, indent=2))
     fb = rep.fallbacks
     lines.append(f"wrote {dst}: {rep.size[0]}x{rep.size[1]}, {rep.texels_covered} texels covered, {rep.misses} "
                  f"misses, {sum(fb.values())} fall-backs ({fb.get('outward', 0)} outward hits, "
                  f"{fb.get('nearest', 0)} nearest-point fills), {sum(rep.seconds.values()):.2f} s")
+    if extra:
+        lines.append("wrote " + ", ".join(f"{p} ({name.replace('_', ' ')})" for name, p in extra.items()))
     return Result(outputs=outputs, report=summary, notes=list(rep.notes), summary="\n".join(lines), data=result)
+
+
+def write_bake_map(path: Path, name: str, result: Any, options: BakeOptions, entry: dict, *,
+                   overwrite: bool = False) -> Path:
+    """One of the other maps of a bake in its file type; ``entry`` (the report's line for it) gains how to read
+    the stored values, which the file's metadata says too."""
+    import numpy as np
+
+    from ..bake.maps import id_colour
+    from ..codec import encode
+    from ..io import FLOAT_SUFFIXES, write_image, write_normal_map
+
+    o = options
+    v = result.maps[name]
+    floats = path.suffix.lower() in FLOAT_SUFFIXES
+    top = 65535 if o.bits == 16 else 255
+    dtype = np.uint16 if o.bits == 16 else np.uint8
+    if name == "bent_normals":  # tangent space, in the map's convention, as the normal map
+        return Path(write_normal_map(path, v, bits=o.bits, y=o.y, overwrite=overwrite))
+    if name == "object_normals":
+        meta = {"normalkit:space": "object (unpack rgb * 2 - 1; no green convention)"}
+        pixels = v if floats else encode(v, bits=o.bits)
+    elif name == "height":
+        r = max(abs(entry.get("min", 0.0)), abs(entry.get("max", 0.0))) or 1.0
+        if floats:
+            meta = {"normalkit:height": "scene units, positive above the low-poly"}
+            pixels = v[..., 0]
+        else:
+            entry["stored"] = f"scene units = (value - 0.5) * {2 * r:.9g}, value in [0, 1]"
+            meta = {"normalkit:height": entry["stored"]}
+            pixels = np.round(np.clip(0.5 + 0.5 * v[..., 0] / r, 0, 1) * 65535).astype(np.uint16)
+    elif name == "curvature":
+        lo, hi = result.low.bounds()
+        radius = o.curvature_radius or 0.02 * (float(np.linalg.norm(hi - lo)) or 1.0)
+        entry["radius"] = radius
+        if floats:
+            meta = {"normalkit:curvature": "mean curvature, 1/scene units, positive convex"}
+            pixels = v[..., 0]
+        else:
+            entry["stored"] = f"mean curvature = (value - 0.5) * 2 / {radius:.9g}, clipped at a radius of {radius:.9g}"
+            meta = {"normalkit:curvature": entry["stored"]}
+            pixels = np.round(np.clip(0.5 + 0.5 * v[..., 0] * radius, 0, 1) * top).astype(dtype)
+    elif name == "id":
+        names = entry["names"]
+        table = np.array([id_colour(n) for n in names] + [(0, 0, 0)], np.float64)
+        idx = v[..., 0].astype(np.int64)
+        rgb = table[np.where(idx < 0, len(names), idx)]
+        entry["colours"] = {n: "#{:02x}{:02x}{:02x}".format(*id_colour(n)) for n in names}
+        meta = {"normalkit:id": f"sRGB colour per {o.id_by} name (the report lists them)"}
+        pixels = (rgb / 255).astype(np.float32) if floats else np.round(rgb / 255 * top).astype(dtype)
+    else:  # ao, thickness: [0, 1]
+        meta = {f"normalkit:{name}": f"{entry['rays']} rays to {entry['distance']:.6g} scene units" +
+                (", 1 = open sky" if name == "ao" else ", 1 = at least that thick")}
+        pixels = v[..., 0] if floats else np.round(np.clip(v[..., 0], 0, 1) * top).astype(dtype)
+    return Path(write_image(path, pixels, meta=meta, overwrite=overwrite))

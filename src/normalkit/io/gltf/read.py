@@ -280,7 +280,7 @@ def _read_gltf(p: Path, r: _Reader) -> Scene:
         world = parent @ _local_matrix(node)
         if node.mesh is not None:
             for pi in range(len(doc.meshes[node.mesh].primitives)):
-                instances.append(Instance(prim_mesh(node.mesh, pi), world, (node.mesh, pi)))
+                instances.append(Instance(prim_mesh(node.mesh, pi), world, (node.mesh, pi), name=node.name or ""))
         light = ((node.extensions or {}).get("KHR_lights_punctual") or {}).get("light")
         if light is not None:
             lights.append(read_light(doc, light, world, p))

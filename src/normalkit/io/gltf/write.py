@@ -172,7 +172,7 @@ def _new_document(scene: Scene):
             pygltflib.Primitive(attributes=pygltflib.Attributes(), material=inst.mesh.material)]))
         inst.source = (k, 0)
         world = None if np.allclose(inst.world, np.eye(4)) else np.asarray(inst.world, float).T.reshape(-1).tolist()
-        doc.nodes.append(pygltflib.Node(mesh=k, matrix=world, name=inst.mesh.name or None))
+        doc.nodes.append(pygltflib.Node(mesh=k, matrix=world, name=inst.name or inst.mesh.name or None))
         doc.scenes[0].nodes.append(k)
     if scene.lights:
         doc.extensionsUsed = [*(doc.extensionsUsed or []), "KHR_lights_punctual"]

@@ -1,0 +1,286 @@
+"""The baker's other maps: what one set of ray hits on the high-poly gives besides its normal.
+
+Every map here starts from the same place as the normal bake: per texel sample, the high-poly point ``x`` the
+bake's ray found (or its nearest point), with the high-poly's interpolated normal ``n`` there.
+
+- ``ao``: ambient occlusion, the cosine-weighted share of the hemisphere about ``n`` from which rays of length
+  ``ao_distance`` leave ``x`` without hitting the high-poly (1 = open sky; the integral (1/pi) * V cos over the
+  hemisphere). Rays are stratified per texel and seeded by the texel, so a map is the same bytes every run.
+- ``bent_normals``: the mean direction of those unoccluded rays (``n`` where all are blocked), in the
+  low-poly's tangent space like the normal map.
+- ``thickness``: the mean distance, capped at ``thickness_distance``, of cosine-weighted rays cast *into* the
+  surface (about ``-n``), over that distance: 0 thin, 1 at least that thick.
+- ``curvature``: the high-poly's mean curvature ``H = (k1 + k2) / 2`` at ``x`` (1/r on a sphere of radius r,
+  1/(2r) on a cylinder; positive convex), from a per-vertex fit of the shape operator to the normals' change
+  along the edges (vertices at the same position welded first, so hard edges read as sharp curvature).
+- ``height``: the signed distance from the low-poly surface to ``x`` along the low-poly's normal (positive:
+  the high-poly stands above the low-poly).
+- ``object_normals``: ``n`` itself (object space, which engines use for static meshes).
+- ``id``: the high-poly part (or material) ``x`` lies on, as a colour made from its name (the same name is the
+  same colour in every bake).
+"""
+
+from __future__ import annotations
+
+import zlib
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from .rays import HighPoly
+
+#: The maps ``bake`` writes beside the normal map, by name: what each is (the docs and the CLI's help)
+BAKE_MAPS = {
+    "object_normals": "object-space normals of the high-poly (not tangent space; what engines use for static "
+                      "meshes)",
+    "height": "signed distance low -> high along the low-poly normal: 16-bit (mid-grey = the low surface, the "
+              "range in the file's metadata and the report) or float scene units (.exr/.npy)",
+    "ao": "ambient occlusion of the high-poly (--ao-rays cosine-weighted rays up to --ao-distance): 1 = open sky",
+    "bent_normals": "the mean unoccluded direction (tangent space, as the normal map)",
+    "curvature": "mean curvature of the high-poly: mid-grey flat, white convex (a sphere of --curvature-radius), "
+                 "float outputs hold H in 1/scene units",
+    "thickness": "mean distance into the high-poly (--ao-rays rays inward, capped at --thickness-distance) over "
+                 "that distance: 0 thin, 1 thick",
+    "id": "a colour per high-poly part (--id-by mesh) or material, made from its name",
+}
+#: Maps made from hemisphere rays (the ones --ao-rays prices)
+RAY_MAPS = ("ao", "bent_normals", "thickness")
+#: Channels each map accumulates per texel
+CHANNELS = {"normal": 3, "object_normals": 3, "height": 1, "ao": 1, "bent_normals": 3, "curvature": 1,
+            "thickness": 1, "id": 1}
+RAY_BATCH = 1 << 20  #: hemisphere rays per Embree call
+
+
+# ---------------------------------------------------------------- hemisphere rays
+@numba.njit(cache=True, nogil=True)
+def _mix(x):  # pragma: no cover - a 32-bit integer hash (lowbias32, Wellons)
+    x = x & 0xFFFFFFFF
+    x ^= x >> 16
+    x = (x * 0x7FEB352D) & 0xFFFFFFFF
+    x ^= x >> 15
+    x = (x * 0x846CA68B) & 0xFFFFFFFF
+    x ^= x >> 16
+    return x
+
+
+@numba.njit(cache=True, nogil=True)
+def _radical_inverse(i):  # pragma: no cover - van der Corput, base 2
+    r = 0.0
+    f = 0.5
+    while i > 0:
+        if i & 1:
+            r += f
+        i >>= 1
+        f *= 0.5
+    return r
+
+
+@numba.njit(cache=True, nogil=True)
+def hemisphere_kernel(points, normals, geo, seeds, rays, sign, offset, origins, directions):  # pragma: no cover
+    """Cosine-weighted rays about ``sign * normal`` from each point, moved ``offset`` off the surface along the
+    geometric normal ``geo`` (turned to the side of the rays). A Hammersley set of ``rays`` points, rotated per
+    sample by its seed (Cranley-Patterson), mapped to the disk and lifted (Malley's method); the frame about the
+    normal is Duff et al. 2017's."""
+    for q in range(points.shape[0]):
+        nx, ny, nz = sign * normals[q, 0], sign * normals[q, 1], sign * normals[q, 2]
+        gx, gy, gz = geo[q, 0], geo[q, 1], geo[q, 2]
+        if gx * nx + gy * ny + gz * nz < 0:
+            gx, gy, gz = -gx, -gy, -gz
+        s = 1.0 if nz >= 0 else -1.0
+        a = -1.0 / (s + nz)
+        b = nx * ny * a
+        t1x, t1y, t1z = 1.0 + s * nx * nx * a, s * b, -s * nx
+        t2x, t2y, t2z = b, s + ny * ny * a, -ny
+        h = _mix(seeds[q] ^ (seeds[q] >> 32))
+        r1 = (h & 0xFFFF) / 65536.0
+        r2 = (_mix(h + 0x9E3779B9) & 0xFFFF) / 65536.0
+        ox, oy, oz = points[q, 0] + offset * gx, points[q, 1] + offset * gy, points[q, 2] + offset * gz
+        for r in range(rays):
+            u1 = (r + 0.5) / rays + r1
+            u1 -= np.floor(u1)
+            u2 = _radical_inverse(r) + r2
+            u2 -= np.floor(u2)
+            rad = np.sqrt(u1)
+            phi = 2.0 * np.pi * u2
+            lx, ly, lz = rad * np.cos(phi), rad * np.sin(phi), np.sqrt(max(0.0, 1.0 - u1))
+            k = q * rays + r
+            origins[k, 0], origins[k, 1], origins[k, 2] = ox, oy, oz
+            directions[k, 0] = lx * t1x + ly * t2x + lz * nx
+            directions[k, 1] = lx * t1y + ly * t2y + lz * ny
+            directions[k, 2] = lx * t1z + ly * t2z + lz * nz
+
+
+@numba.njit(cache=True, nogil=True)
+def occlusion_kernel(hit, directions, normals, rays, ao, bent):  # pragma: no cover
+    """Per sample: the unoccluded share of its rays and their mean direction (the normal where none leave)."""
+    for q in range(ao.shape[0]):
+        free = 0
+        bx = by = bz = 0.0
+        for r in range(rays):
+            k = q * rays + r
+            if hit[k] < 0:
+                free += 1
+                bx += directions[k, 0]
+                by += directions[k, 1]
+                bz += directions[k, 2]
+        ao[q] = free / rays
+        ln = np.sqrt(bx * bx + by * by + bz * bz)
+        if free == 0 or ln == 0.0:
+            bent[q, 0], bent[q, 1], bent[q, 2] = normals[q, 0], normals[q, 1], normals[q, 2]
+        else:
+            bent[q, 0], bent[q, 1], bent[q, 2] = bx / ln, by / ln, bz / ln
+
+
+@numba.njit(cache=True, nogil=True)
+def distance_kernel(hit, tfar, rays, cap, out):  # pragma: no cover
+    """Per sample: the mean of min(distance, cap) over its rays (a miss counts as cap), over cap."""
+    for q in range(out.shape[0]):
+        acc = 0.0
+        for r in range(rays):
+            k = q * rays + r
+            acc += min(tfar[k], cap) if hit[k] >= 0 else cap
+        out[q] = acc / (rays * cap)
+
+
+def hemisphere(hp: HighPoly, points: NDArray, normals: NDArray, geo: NDArray, seeds: NDArray, *, rays: int,
+               distance: float, inward: bool = False, scene=None) -> tuple[NDArray, NDArray]:
+    """Cast ``rays`` cosine-weighted rays per point, ``RAY_BATCH`` at a time.
+
+    Outward (about ``normals``): (ao (n,), bent (n, 3)) against ``scene`` (default the high-poly's BVH);
+    ``inward`` (about ``-normals``): (thickness (n,), unused)."""
+    n = len(points)
+    scene = hp.scene if scene is None else scene
+    per = max(1, RAY_BATCH // rays)
+    first = np.empty(n)
+    second = np.empty((n, 3)) if not inward else np.empty((0, 3))
+    offset = 1e-4 * hp.scale
+    for a in range(0, n, per):
+        b = min(n, a + per)
+        m = (b - a) * rays
+        origins = np.empty((m, 3), np.float32)
+        directions = np.empty((m, 3), np.float32)
+        hemisphere_kernel(points[a:b], normals[a:b], geo[a:b], seeds[a:b], rays, -1.0 if inward else 1.0, offset,
+                          origins, directions)
+        dists = np.full(m, distance, np.float32)
+        if inward:
+            r = scene.run(origins, directions, dists=dists, output=1)
+            distance_kernel(r["primID"], r["tfar"].astype(np.float64), rays, float(distance), first[a:b])
+        else:
+            hit = scene.run(origins, directions, dists=dists, query="OCCLUDED")
+            occlusion_kernel(hit, directions, normals[a:b], rays, first[a:b], second[a:b])
+    return first, second
+
+
+# ---------------------------------------------------------------- curvature
+@numba.njit(cache=True)
+def _curvature_kernel(pos, nrm, edges, out):  # pragma: no cover
+    """Per vertex, least squares of the normal curvature along each edge, k(e) = (n_j - n_i).e / |e|^2, against
+    the shape operator's quadratic form a u^2 + 2 b u v + c v^2 (u, v: the edge's direction in the tangent
+    plane); H = (a + c) / 2. Rusinkiewicz 2004's idea on the 1-ring, which is exact on a sphere."""
+    nv = pos.shape[0]
+    m = np.zeros((nv, 3, 3))
+    rhs = np.zeros((nv, 3))
+    mean = np.zeros(nv)
+    cnt = np.zeros(nv)
+    for e in range(edges.shape[0]):
+        for side in range(2):
+            i = edges[e, side]
+            j = edges[e, 1 - side]
+            ex, ey, ez = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+            l2 = ex * ex + ey * ey + ez * ez
+            if l2 == 0.0:
+                continue
+            k = ((nrm[j, 0] - nrm[i, 0]) * ex + (nrm[j, 1] - nrm[i, 1]) * ey + (nrm[j, 2] - nrm[i, 2]) * ez) / l2
+            nx, ny, nz = nrm[i, 0], nrm[i, 1], nrm[i, 2]
+            s = 1.0 if nz >= 0 else -1.0
+            a = -1.0 / (s + nz)
+            b = nx * ny * a
+            u = ex * (1.0 + s * nx * nx * a) + ey * (s * b) + ez * (-s * nx)
+            v = ex * b + ey * (s + ny * ny * a) + ez * (-ny)
+            ln = np.sqrt(u * u + v * v)
+            if ln == 0.0:
+                continue
+            u /= ln
+            v /= ln
+            row = (u * u, 2.0 * u * v, v * v)
+            for p in range(3):
+                rhs[i, p] += row[p] * k
+                for c in range(3):
+                    m[i, p, c] += row[p] * row[c]
+            mean[i] += k
+            cnt[i] += 1.0
+    for i in range(nv):
+        if cnt[i] == 0:
+            out[i] = 0.0
+            continue
+        a = m[i]
+        det = (a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]) - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
+               + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]))
+        if abs(det) < 1e-9 * cnt[i] ** 3:
+            out[i] = mean[i] / cnt[i]  # too few directions to fit: the mean normal curvature
+            continue
+        r = rhs[i]  # Cramer's rule for the a and c of the fit
+        xa = (r[0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]) - a[0, 1] * (r[1] * a[2, 2] - a[1, 2] * r[2])
+              + a[0, 2] * (r[1] * a[2, 1] - a[1, 1] * r[2])) / det
+        xc = (a[0, 0] * (a[1, 1] * r[2] - r[1] * a[2, 1]) - a[0, 1] * (a[1, 0] * r[2] - r[1] * a[2, 0])
+              + r[0] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])) / det
+        out[i] = 0.5 * (xa + xc)
+
+
+def vertex_curvature(positions: NDArray, faces: NDArray, normals: NDArray) -> NDArray:
+    """Mean curvature per vertex (1/scene units, positive convex), vertices at one position welded first."""
+    pos = np.asarray(positions, np.float64)
+    key, inverse = np.unique(np.asarray(positions, np.float32), axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    welded_n = np.zeros((len(key), 3))
+    np.add.at(welded_n, inverse, np.asarray(normals, np.float64))
+    ln = np.linalg.norm(welded_n, axis=1, keepdims=True)
+    welded_n = np.divide(welded_n, ln, out=np.zeros_like(welded_n), where=ln > 0)
+    welded_p = np.zeros((len(key), 3))
+    welded_p[inverse] = pos
+    f = inverse[np.asarray(faces, np.int64)]
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    e = np.unique(e[e[:, 0] != e[:, 1]], axis=0)
+    h = np.empty(len(key))
+    _curvature_kernel(welded_p, welded_n, e, h)
+    return h[inverse]
+
+
+# ---------------------------------------------------------------- ids
+def id_colour(name: str) -> tuple[int, int, int]:
+    """A stable, distinct-looking sRGB colour for a name: hue from its CRC-32, saturation and value fixed."""
+    import colorsys
+
+    h = zlib.crc32(name.encode("utf-8"))
+    hue = (h & 0xFFFF) / 65536.0
+    sat = 0.55 + 0.4 * ((h >> 16) & 0xFF) / 255.0
+    val = 0.7 + 0.3 * ((h >> 24) & 0xFF) / 255.0
+    r, g, b = colorsys.hsv_to_rgb(hue, sat, val)
+    return round(r * 255), round(g * 255), round(b * 255)
+
+
+# ---------------------------------------------------------------- names
+SUFFIXES = ("_low", "_high", "_lp", "_hp", "_lo", "_hi")
+
+
+def match_key(name: str) -> str:
+    """The bake group a part belongs to: its name without a trailing ``_low``/``_high`` (also ``_lp``/``_hp``,
+    ``_lo``/``_hi``; any case, ``.``, ``-`` or a space instead of ``_``) and without Blender's ``.001``."""
+    import re
+
+    s = re.sub(r"\.\d{3}$", "", name.strip())
+    low = s.lower()
+    for suffix in SUFFIXES:
+        for sep in ("_", ".", "-", " "):
+            tail = sep + suffix[1:]
+            if low.endswith(tail):
+                return low[: -len(tail)]
+    return low
+
+
+#: What a texel no sample reached holds (beyond the padding): a flat normal, open sky, no height...
+NEUTRAL = {"normal": (0.0, 0.0, 1.0), "object_normals": (0.0, 0.0, 1.0), "height": (0.0,), "ao": (1.0,),
+           "bent_normals": (0.0, 0.0, 1.0), "curvature": (0.0,), "thickness": (0.0,), "id": (-1.0,)}
