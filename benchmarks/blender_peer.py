@@ -2,6 +2,8 @@
 
     blender -b --factory-startup --python benchmarks/blender_peer.py -- tangents MESH.glb
     blender -b --factory-startup --python benchmarks/blender_peer.py -- bake HIGH LOW OUT.exr SIZE EXTRUSION MAXRAY
+    blender -b --factory-startup --python benchmarks/blender_peer.py -- ao HIGH LOW OUT.exr SIZE EXTRUSION MAXRAY \
+        SAMPLES DISTANCE SEED
 
 Prints one line "seconds=..." (the call alone, after the import) for benchmarks/run.py to read.
 Pitfalls (also in docs/benchmarks.md): np.bool before the glTF importer; no denoising or the bake is empty.
@@ -31,7 +33,7 @@ if args[0] == "tangents":
     t = time.perf_counter()
     mesh.calc_tangents()
     print(f"seconds={time.perf_counter() - t:.6f} loops={len(mesh.loops)}")
-elif args[0] == "bake":
+elif args[0] in ("bake", "ao"):
     high_path, low_path, out, size, extrusion, max_ray = args[1], args[2], args[3], int(args[4]), float(args[5]), \
         float(args[6])
     hi = import_glb(high_path)
@@ -50,13 +52,22 @@ elif args[0] == "bake":
     scene.cycles.device = "CPU"
     scene.cycles.samples = 1
     scene.cycles.use_denoising = False
+    if args[0] == "ao":  # AO of the high-poly at the rays' hits, SAMPLES rays per texel up to DISTANCE
+        scene.cycles.samples = int(args[7])
+        scene.cycles.seed = int(args[9])
+        scene.world = bpy.data.worlds.new("world")
+        scene.world.light_settings.distance = float(args[8])
     bpy.ops.object.select_all(action="DESELECT")
     hi.select_set(True)
     lo.select_set(True)
     bpy.context.view_layer.objects.active = lo
     t = time.perf_counter()
-    bpy.ops.object.bake(type="NORMAL", use_selected_to_active=True, cage_extrusion=extrusion,
-                        max_ray_distance=max_ray, normal_space="TANGENT", margin=16, target="IMAGE_TEXTURES")
+    if args[0] == "ao":
+        bpy.ops.object.bake(type="AO", use_selected_to_active=True, cage_extrusion=extrusion,
+                            max_ray_distance=max_ray, margin=16, target="IMAGE_TEXTURES")
+    else:
+        bpy.ops.object.bake(type="NORMAL", use_selected_to_active=True, cage_extrusion=extrusion,
+                            max_ray_distance=max_ray, normal_space="TANGENT", margin=16, target="IMAGE_TEXTURES")
     seconds = time.perf_counter() - t
     img.filepath_raw = out
     img.file_format = "OPEN_EXR"

@@ -210,6 +210,33 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
     figures.append(("Making normal maps", "panel_baked_normal.png",
                     f"The baked tangent-space map ({size}x{size}, {baked.report.misses} misses)."))
 
+    say("baking the other maps: AO and curvature from the same rays")
+    from .bake import MapSettings
+
+    more = bake_normals(high, low, size=size, extrusion=0.1, max_distance=0.1,
+                        maps=MapSettings(maps=("ao", "curvature"), rays=32, ao_distance=0.3))
+    ao8 = np.round(np.clip(more.maps["ao"][..., 0], 0, 1) * 255).astype(np.uint8)
+    curv8 = np.round(np.clip(0.5 + 0.5 * more.maps["curvature"][..., 0] * 0.05, 0, 1) * 255).astype(np.uint8)
+    lit = one(low, Material(name="steel", base_color=grey.base_color, roughness=0.45, normal_texture=TextureRef(0),
+                            occlusion_texture=TextureRef(1)),
+              [ImageData(b"", "", "baked", encode(more.normals)), ImageData(b"", "", "ao", np.repeat(ao8[..., None],
+                                                                                                    3, axis=2))])
+    pbr_img = r.render(lit, RenderSettings(size=(380, 320), camera=view, shading="pbr")).pixels
+
+    def square(img8: np.ndarray) -> np.ndarray:
+        from PIL import Image
+
+        rgb = np.repeat(img8[..., None], 3, axis=2) if img8.ndim == 2 else img8
+        return np.asarray(Image.fromarray(rgb).resize((320, 320), Image.Resampling.LANCZOS))
+
+    save("bake_maps.png", _side_by_side(_label(square(encode(more.normals)), "normals"),
+                                        _label(square(ao8), "ambient occlusion (32 rays)"),
+                                        _label(square(curv8), "curvature (white convex)"),
+                                        _label(pbr_img, "low-poly: normals + AO (PBR)")),
+         "Making normal maps", "One bake, several maps (normalkit bake --ao --curvature): the grooves and the rings "
+         "round the bolts are occluded, the bolts' domes read convex and the grooves concave; on the right the "
+         "two-triangle panel shaded with the normal map and the AO as its occlusion texture.")
+
     # -------------------------------------------------------------- physically based shading
     say("metallic x roughness, and the rocks under both lighting models")
     axes = "metallic 0 (top row) to 1 (bottom row); roughness 0 (left) to 1 (right)"

@@ -89,3 +89,53 @@ def to_tangent_kernel(vn, vt, w, nh, orthonormal, out):  # pragma: no cover
         m2 = (tbx * hx + tby * hy + tbz * hz) / det
         inv = 1.0 / np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
         out[q, 0], out[q, 1], out[q, 2] = m0 * inv, m1 * inv, m2 * inv
+
+
+@numba.njit(cache=True, nogil=True)
+def normalize_kernel(acc, covered, out):  # pragma: no cover
+    """out = acc / |acc| where covered and |acc| > 0 (float64 sums into float32; the bits of NumPy's
+    ``acc / np.linalg.norm(acc, axis=-1)``: the squares summed in order, one sqrt, one division)."""
+    for q in range(acc.shape[0]):
+        if not covered[q]:
+            continue
+        x, y, z = acc[q, 0], acc[q, 1], acc[q, 2]
+        ln = np.sqrt(x * x + y * y + z * z)
+        if ln > 0:
+            out[q, 0], out[q, 1], out[q, 2] = x / ln, y / ln, z / ln
+
+
+@numba.njit(cache=True, nogil=True)
+def hit_values_kernel(pos, faces, curvature, tri, bary, p, direction, height, curv):  # pragma: no cover
+    """At each sample's high-poly hit (triangle, barycentrics): the signed height along -direction from the
+    low-poly point p (when ``height`` has rows) and the interpolated vertex curvature (when ``curv`` has)."""
+    want_h, want_c = height.shape[0] > 0, curv.shape[0] > 0
+    for q in range(tri.shape[0]):
+        f = tri[q]
+        if want_h:
+            acc = 0.0
+            for k in range(3):
+                x = bary[q, 0] * pos[faces[f, 0], k] + bary[q, 1] * pos[faces[f, 1], k] + \
+                    bary[q, 2] * pos[faces[f, 2], k]
+                acc += (x - p[q, k]) * -direction[q, k]
+            height[q] = acc
+        if want_c:
+            curv[q] = (bary[q, 0] * curvature[faces[f, 0]] + bary[q, 1] * curvature[faces[f, 1]]
+                       + bary[q, 2] * curvature[faces[f, 2]])
+
+
+@numba.njit(cache=True, nogil=True)
+def scatter_add_kernel(acc, idx, values):  # pragma: no cover
+    """acc[idx] += values, rows of C channels (idx has no repeats within a call)."""
+    for q in range(idx.shape[0]):
+        r = idx[q]
+        for c in range(values.shape[1]):
+            acc[r, c] += values[q, c]
+
+
+@numba.njit(cache=True, nogil=True)
+def mean_kernel(acc, count, covered, out):  # pragma: no cover
+    """out = acc / count where covered (the mean of a texel's samples, float64 sums into float32)."""
+    for q in range(acc.shape[0]):
+        if covered[q]:
+            for c in range(acc.shape[1]):
+                out[q, c] = acc[q, c] / count[q]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -258,11 +259,9 @@ def _extra(hp: HighPoly, s: SurfaceSamples, tri: NDArray, bary: NDArray, n_high:
 
     want = settings.maps
     out: dict[str, NDArray] = {}
-    x = hp.point_at(tri, bary) if any(m in want for m in ("height", *RAY_MAPS)) else None
+    x = hp.point_at(tri, bary) if any(m in want for m in RAY_MAPS) else None
     if "object_normals" in want:
         out["object_normals"] = n_high
-    if "height" in want and x is not None:
-        out["height"] = np.einsum("nc,nc->n", x - s.p, -s.direction.astype(np.float64))[:, None]
     geo = hp.face_normals[tri].astype(np.float64) if x is not None else None
     if ("ao" in want or "bent_normals" in want) and x is not None and geo is not None:
         scene = hp.occluders(low.positions, low.faces) if settings.ao_low else None
@@ -274,8 +273,18 @@ def _extra(hp: HighPoly, s: SurfaceSamples, tri: NDArray, bary: NDArray, n_high:
     if "thickness" in want and x is not None and geo is not None:
         out["thickness"] = hemisphere(hp, x, n_high, geo, seeds, rays=settings.rays, distance=thickness_distance,
                                       inward=True)[0][:, None]
-    if "curvature" in want:
-        out["curvature"] = np.einsum("nk,nk->n", bary, hp.curvature[hp.faces[tri]])[:, None]
+    if "height" in want or "curvature" in want:
+        from ._kernels import hit_values_kernel
+
+        n = len(tri)
+        height = np.empty(n if "height" in want else 0)
+        curv = np.empty(n if "curvature" in want else 0)
+        hit_values_kernel(hp.positions, hp.faces, hp.curvature if len(curv) else np.zeros(1), tri, bary, s.p,
+                          s.direction, height, curv)
+        if len(height):
+            out["height"] = height[:, None]
+        if len(curv):
+            out["curvature"] = curv[:, None]
     if "id" in want:
         out["id"] = (hp.part if settings.id_by == "mesh" else hp.material)[tri].astype(np.float64)[:, None]
     return out
@@ -349,6 +358,11 @@ def bake_normals(
     hp = high if isinstance(high, HighPoly) else merge_high(high)
     groups, low_group = _groups(hp, low_part, low_names, match_names, notes)
     seconds["bvh"] = time.perf_counter() - t0
+    if "curvature" in settings.maps:  # once per BVH, before the threads that read it
+        t = time.perf_counter()
+        for g in groups:
+            g.curvature  # noqa: B018 - computed and kept on first use
+        seconds["curvature"] = time.perf_counter() - t
 
     from .maps import CHANNELS
 
@@ -360,6 +374,7 @@ def bake_normals(
     inside_any = np.zeros((h, w), bool)
     miss = np.zeros((h, w), bool)
     counts = {"outward": 0, "nearest": 0}
+    lock = threading.Lock()
     overlap_texels = 0
     bar = None
     if progress is not None:
@@ -379,8 +394,11 @@ def bake_normals(
         t = time.perf_counter()
         flat_tri, flat_bary = tri.reshape(-1), bary.reshape(-1, 3)
 
-        def job(a: int, b: int, sel=sel, flat_tri=flat_tri, flat_bary=flat_bary,
-                k=k) -> tuple[int, int, dict[str, NDArray], NDArray]:
+        def job(a: int, b: int, sel=sel, flat_tri=flat_tri, flat_bary=flat_bary, k=k) -> None:
+            """One chunk of texels, start to finish (the chunks of a pass are disjoint texels, so each thread
+            adds into the accumulators without locks; the kernels release the GIL)."""
+            from ._kernels import scatter_add_kernel
+
             idx = sel[a:b]
             group = low_group[flat_tri[idx]]
             values: dict[str, NDArray] = {}
@@ -397,29 +415,31 @@ def bake_normals(
                     got.update(_extra(groups[g], s, htri, hbary, n_high, gi * 64 + k, settings,
                                       ao_distance=ao_distance, thickness_distance=thickness_distance, space=space,
                                       frame=frame, low=low))
+                if len(groups) == 1:
+                    values, missed = got, m
+                    break
                 for name, v in got.items():
                     if name not in values:
                         values[name] = np.empty((len(idx), v.shape[1]))
                     values[name][part] = v
                 missed[part] = m
-            for key in counts:
-                counts[key] += local[key]
-            return a, b, values, missed
+            for name, v in values.items():
+                if name == "id" and ids is not None:
+                    flat = ids.reshape(-1)
+                    fresh = flat[idx] < 0
+                    flat[idx[fresh]] = v[fresh, 0].astype(np.int64)
+                else:
+                    scatter_add_kernel(acc[name].reshape(-1, v.shape[1]), idx, np.ascontiguousarray(v, np.float64))
+            count.reshape(-1)[idx] += 1
+            miss.reshape(-1)[idx[missed]] = True
+            with lock:
+                for key in counts:
+                    counts[key] += local[key]
 
         # texel-order chunks, two at a time: the kernels release the GIL and Embree's rays stay coherent
         with ThreadPoolExecutor(2) as pool:
             chunks = [(a, min(len(sel), a + CHUNK)) for a in range(0, len(sel), CHUNK)]
-            for a, b, values, missed in pool.map(lambda ab: job(*ab), chunks):
-                idx = sel[a:b]
-                for name, v in values.items():
-                    if name == "id" and ids is not None:
-                        flat = ids.reshape(-1)
-                        fresh = flat[idx] < 0
-                        flat[idx[fresh]] = v[fresh, 0].astype(np.int64)
-                    else:
-                        acc[name].reshape(-1, v.shape[1])[idx] += v
-                count.reshape(-1)[idx] += 1
-                miss.reshape(-1)[idx[missed]] = True
+            list(pool.map(lambda ab: job(*ab), chunks))
         covered.reshape(-1)[sel] = True
         inside_any |= inside
         seconds["rays"] = seconds.get("rays", 0.0) + time.perf_counter() - t
@@ -455,16 +475,16 @@ def _finish(acc: dict[str, NDArray], ids: NDArray | None, count: NDArray, covere
     from .maps import NEUTRAL
 
     out: dict[str, NDArray] = {}
-    n = np.maximum(count, 1)[..., None]
+    from ._kernels import mean_kernel, normalize_kernel
+
     for name, a in acc.items():
-        neutral = np.asarray(NEUTRAL[name], np.float32)
         v = np.empty(a.shape, np.float32)
-        v[...] = neutral
-        if a.shape[-1] == 3:
-            length = np.linalg.norm(a, axis=-1, keepdims=True)
-            np.divide(a, length, out=v, where=covered[..., None] & (length > 0), casting="unsafe")
+        v[...] = np.asarray(NEUTRAL[name], np.float32)
+        c = a.shape[-1]
+        if c == 3:  # unit vectors: the mean's direction
+            normalize_kernel(a.reshape(-1, 3), covered.reshape(-1), v.reshape(-1, 3))
         else:
-            np.divide(a, n, out=v, where=covered[..., None], casting="unsafe")
+            mean_kernel(a.reshape(-1, c), count.reshape(-1), covered.reshape(-1), v.reshape(-1, c))
         out[name] = v
     if ids is not None:
         out["id"] = ids.astype(np.float32)[..., None]
@@ -484,8 +504,8 @@ def _map_report(out: dict[str, NDArray], covered: NDArray, settings: MapSettings
     rep: dict = {}
     for name, v in out.items():
         entry: dict = {}
-        vals = v[covered]
-        if name in ("height", "curvature") and len(vals):
+        if name in ("height", "curvature") and covered.any():
+            vals = v[covered]
             entry["min"], entry["max"] = float(vals.min()), float(vals.max())
         if name in ("ao", "bent_normals"):
             entry.update(rays=settings.rays, distance=ao_distance, low_occludes=settings.ao_low)

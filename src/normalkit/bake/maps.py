@@ -175,20 +175,18 @@ def hemisphere(hp: HighPoly, points: NDArray, normals: NDArray, geo: NDArray, se
 
 
 # ---------------------------------------------------------------- curvature
-@numba.njit(cache=True)
-def _curvature_kernel(pos, nrm, edges, out):  # pragma: no cover
-    """Per vertex, least squares of the normal curvature along each edge, k(e) = (n_j - n_i).e / |e|^2, against
-    the shape operator's quadratic form a u^2 + 2 b u v + c v^2 (u, v: the edge's direction in the tangent
-    plane); H = (a + c) / 2. Rusinkiewicz 2004's idea on the 1-ring, which is exact on a sphere."""
-    nv = pos.shape[0]
-    m = np.zeros((nv, 3, 3))
-    rhs = np.zeros((nv, 3))
-    mean = np.zeros(nv)
-    cnt = np.zeros(nv)
-    for e in range(edges.shape[0]):
-        for side in range(2):
-            i = edges[e, side]
-            j = edges[e, 1 - side]
+@numba.njit(cache=True, nogil=True)
+def _curvature_sums(pos, nrm, faces, sums):  # pragma: no cover
+    """Per vertex, the normal equations of a least-squares fit of the normal curvature along each edge,
+    k(e) = (n_j - n_i).e / |e|^2, to the shape operator's quadratic form a u^2 + 2 b u v + c v^2 (u, v: the
+    edge's direction in the tangent plane, in Duff et al.'s frame about n_i). Rusinkiewicz 2004's idea on the
+    1-ring, exact on a sphere. Edges are visited per triangle corner (an inner edge twice, once from each of its
+    triangles: the same weight for all). ``sums`` rows: the 6 entries of the symmetric 3x3, the 3 of the right
+    side, the sum of k and the count."""
+    for f in range(faces.shape[0]):
+        for corner in range(6):
+            i = faces[f, corner % 3]
+            j = faces[f, (corner % 3 + 1 + corner // 3) % 3]
             ex, ey, ez = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
             l2 = ex * ex + ey * ey + ez * ez
             if l2 == 0.0:
@@ -200,52 +198,70 @@ def _curvature_kernel(pos, nrm, edges, out):  # pragma: no cover
             b = nx * ny * a
             u = ex * (1.0 + s * nx * nx * a) + ey * (s * b) + ez * (-s * nx)
             v = ex * b + ey * (s + ny * ny * a) + ez * (-ny)
-            ln = np.sqrt(u * u + v * v)
+            ln = u * u + v * v
             if ln == 0.0:
                 continue
-            u /= ln
-            v /= ln
-            row = (u * u, 2.0 * u * v, v * v)
-            for p in range(3):
-                rhs[i, p] += row[p] * k
-                for c in range(3):
-                    m[i, p, c] += row[p] * row[c]
-            mean[i] += k
-            cnt[i] += 1.0
-    for i in range(nv):
-        if cnt[i] == 0:
+            uu, uv, vv = u * u / ln, 2.0 * u * v / ln, v * v / ln
+            r = sums[i]
+            r[0] += uu * uu
+            r[1] += uu * uv
+            r[2] += uu * vv
+            r[3] += uv * uv
+            r[4] += uv * vv
+            r[5] += vv * vv
+            r[6] += uu * k
+            r[7] += uv * k
+            r[8] += vv * k
+            r[9] += k
+            r[10] += 1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _curvature_solve(first, second, out):  # pragma: no cover
+    """H = (a + c) / 2 per vertex from the two halves' sums (Cramer's rule; the mean normal curvature where
+    too few directions were seen to fit)."""
+    for i in range(out.shape[0]):
+        r = first[i] + second[i]
+        cnt = r[10]
+        if cnt == 0:
             out[i] = 0.0
             continue
-        a = m[i]
-        det = (a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]) - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
-               + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]))
-        if abs(det) < 1e-9 * cnt[i] ** 3:
-            out[i] = mean[i] / cnt[i]  # too few directions to fit: the mean normal curvature
+        m00, m01, m02, m11, m12, m22 = r[0], r[1], r[2], r[3], r[4], r[5]
+        r0, r1, r2 = r[6], r[7], r[8]
+        det = m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m02) + m02 * (m01 * m12 - m11 * m02)
+        if abs(det) < 1e-9 * cnt ** 3:
+            out[i] = r[9] / cnt
             continue
-        r = rhs[i]  # Cramer's rule for the a and c of the fit
-        xa = (r[0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]) - a[0, 1] * (r[1] * a[2, 2] - a[1, 2] * r[2])
-              + a[0, 2] * (r[1] * a[2, 1] - a[1, 1] * r[2])) / det
-        xc = (a[0, 0] * (a[1, 1] * r[2] - r[1] * a[2, 1]) - a[0, 1] * (a[1, 0] * r[2] - r[1] * a[2, 0])
-              + r[0] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])) / det
+        xa = (r0 * (m11 * m22 - m12 * m12) - m01 * (r1 * m22 - m12 * r2) + m02 * (r1 * m12 - m11 * r2)) / det
+        xc = (m00 * (m11 * r2 - r1 * m12) - m01 * (m01 * r2 - r1 * m02) + r0 * (m01 * m12 - m11 * m02)) / det
         out[i] = 0.5 * (xa + xc)
 
 
 def vertex_curvature(positions: NDArray, faces: NDArray, normals: NDArray) -> NDArray:
-    """Mean curvature per vertex (1/scene units, positive convex), vertices at one position welded first."""
-    pos = np.asarray(positions, np.float64)
-    key, inverse = np.unique(np.asarray(positions, np.float32), axis=0, return_inverse=True)
+    """Mean curvature per vertex (1/scene units, positive convex), vertices at one position welded first.
+    The sums run in two threads over the two halves of the triangles (always two, so the bits do not depend
+    on the machine)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    pos32 = np.ascontiguousarray(positions, np.float32)
+    # weld: one id per distinct position (a 1-D unique of the 12 bytes is much faster than unique(axis=0))
+    _, first, inverse = np.unique(pos32.view(np.dtype((np.void, 12))).reshape(-1), return_index=True,
+                                  return_inverse=True)
     inverse = inverse.reshape(-1)
-    welded_n = np.zeros((len(key), 3))
-    np.add.at(welded_n, inverse, np.asarray(normals, np.float64))
+    nv = len(first)
+    nrm = np.asarray(normals, np.float64)
+    welded_n = np.stack([np.bincount(inverse, nrm[:, k], minlength=nv) for k in range(3)], -1)
     ln = np.linalg.norm(welded_n, axis=1, keepdims=True)
     welded_n = np.divide(welded_n, ln, out=np.zeros_like(welded_n), where=ln > 0)
-    welded_p = np.zeros((len(key), 3))
-    welded_p[inverse] = pos
-    f = inverse[np.asarray(faces, np.int64)]
-    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    e = np.unique(e[e[:, 0] != e[:, 1]], axis=0)
-    h = np.empty(len(key))
-    _curvature_kernel(welded_p, welded_n, e, h)
+    welded_p = pos32[first].astype(np.float64)
+    tri = inverse[np.asarray(faces, np.int64)]
+    half = len(tri) // 2
+    sums = [np.zeros((nv, 11)), np.zeros((nv, 11))]
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(lambda k: _curvature_sums(welded_p, welded_n, tri[half * k: len(tri) if k else half],
+                                                sums[k]), (0, 1)))
+    h = np.empty(nv)
+    _curvature_solve(sums[0], sums[1], h)
     return h[inverse]
 
 
