@@ -241,3 +241,17 @@ def test_bake_transfer_kernel_equals_the_numpy_inverse(frame):
     out = np.empty((500, 3))
     to_tangent_kernel(vn, vt, w, nh, frame == "orthonormal", out)
     assert np.allclose(out, to_tangent_space(vn, vt, w, nh, frame=frame), atol=1e-12)
+
+
+def test_uvs_in_another_tile_bake_as_a_repeat_sampler_reads_them():
+    """UVs moved by whole tiles (DamagedHelmet's lie in v = 1..2) cover the same texels; a triangle across
+    u = 1 covers texels at both edges of the map, where REPEAT reads it."""
+    _, low = bumpy_sphere_pair()
+    here = rasterize_uv(low.uvs[0], low.faces, 128, 128)
+    moved = rasterize_uv(low.uvs[0] + np.float32([2, -1]), low.faces, 128, 128)
+    same = here[0] == moved[0]  # float32 UVs + 2 lose a few bits: a texel on an edge may change sides
+    assert same.mean() > 0.999 and (here[0] >= 0).sum() > 8000
+    assert np.abs(here[1][same] - moved[1][same]).max() < 1e-3
+    uv = np.array([[0.9, 0.2], [1.1, 0.2], [1.0, 0.6]], np.float32)
+    tri, _, inside, _ = rasterize_uv(uv, np.array([[0, 1, 2]]), 64, 64)
+    assert inside[:, :4].any() and inside[:, -4:].any() and not inside[:, 16:48].any()

@@ -280,3 +280,64 @@ def test_cli_writes_every_map_from_one_bake_and_says_how_to_read_them(tmp_path):
         code, _, err = run(*base, "-o", str(tmp_path / "fresh.png"), *extra)
         assert code == 2 and word in err and len(err.strip().splitlines()) == 1, err
         assert not (tmp_path / "fresh.png").exists() and not list(tmp_path.glob("[xyz].*"))
+
+
+def test_material_maps_transfer_the_high_polys_textures_through_another_uv_layout(tmp_path):
+    """A high-poly plane whose base colour ramps with its u (stored as 16-bit sRGB, linear between texel centres)
+    and whose roughness ramps with v, baked onto the same plane with mirrored UVs: each texel holds the high-poly's
+    value at its point (u_high = 1 - u_low), times the factors and the vertex colour."""
+    from normalkit.bake import merge_high
+    from normalkit.bake.maps import Look
+    from normalkit.shading import linear_to_srgb
+
+    n = 64
+    centres = (np.arange(n) + 0.5) / n
+    ramp = np.broadcast_to(centres[None, :], (n, n))
+    base = np.stack([ramp, np.ones((n, n)), np.ones((n, n))], -1)  # linear
+    stored = np.round(linear_to_srgb(base) * 65535) / 65535  # what a 16-bit sRGB file holds, decoded below
+    from normalkit.shading import srgb_to_linear
+
+    mr = np.stack([np.zeros((n, n)), np.broadcast_to(centres[:, None], (n, n)), np.full((n, n), 0.5)], -1)
+    high = rect(-1, 1, -1, 1, segments=(8, 8))
+    high = high.with_(colors=np.tile(np.float32([1, 0.25, 1, 1]), (len(high.positions), 1)), material=0)
+    look = Look(base_color=(0.5, 1, 1, 1), base_texture=srgb_to_linear(stored).astype(np.float32),
+                roughness=0.8, metallic=1.0, mr_texture=mr.astype(np.float32))
+    low = rect(-0.9, 0.9, -0.9, 0.9)
+    low = low.with_(uvs=[np.stack([1 - low.uvs[0][:, 0], low.uvs[0][:, 1]], -1)])
+    size = 32
+    res = bake_normals(merge_high([high], ["stone"], [look]), low, size=size, extrusion=0.1, max_distance=0.1,
+                       maps=MapSettings(maps=("albedo", "roughness", "metallic")))
+    x, y = texel_xy(size, -0.9, 0.9, -0.9, 0.9)
+    x = x[::-1]  # mirrored: column j of the low map lies at the mirrored x
+    u_high, v_high = (x + 1) / 2, (1 - y) / 2
+    albedo = res.maps["albedo"]
+    inner = slice(1, -1)  # the ramp is linear between texel centres: exact away from the texture's edge
+    assert np.abs(albedo[inner, inner, 0] - 0.5 * u_high[None, inner]).max() < 2e-4
+    assert np.abs(albedo[..., 1] - 0.25).max() < 2e-4 and np.abs(albedo[..., 2] - 1).max() < 2e-4
+    assert np.abs(res.maps["roughness"][inner, inner, 0] - 0.8 * v_high[inner, None]).max() < 1e-5
+    assert np.abs(res.maps["metallic"] - 0.5).max() < 1e-6
+
+
+def test_baking_a_published_model_onto_itself_gives_back_its_base_colour_texture(tmp_path, asset):
+    """DamagedHelmet (Khronos sample models) baked onto itself at its texture's size: every texel's ray finds
+    the same surface point, whose UV is that texel's centre, so the albedo map is the model's own base colour
+    texture (sRGB decoded, sampled, encoded back)."""
+    from normalkit.io import decode_image_bytes, load_scene, read_image
+
+    from .test_cli import run
+
+    helmet = asset("DamagedHelmet.glb")
+    scene = load_scene(helmet)
+    mat = scene.materials[scene.instances[0].mesh.material]
+    texture = decode_image_bytes(scene.images[mat.base_color_texture.image].data)[..., :3]
+    size = texture.shape[1]
+    out = tmp_path / "albedo.png"
+    code, _, err = run("bake", "--high", str(helmet), "--low", str(helmet), "-o", str(tmp_path / "n.png"),
+                       "--size", str(size), "--extrusion", "0.002", "--max-distance", "0.002", "--albedo", str(out),
+                       "--padding", "0")
+    assert code == 0, err
+    baked = read_image(out).pixels
+    mesh = scene.instances[0].mesh  # its UVs lie in v = 1..2: the bake reads them in the tile a sampler repeats
+    _, _, inside, _ = rasterize_uv(mesh.uvs[0], mesh.faces, size, texture.shape[0])
+    diff = np.abs(baked.astype(int) - texture.astype(int)).max(axis=2)[inside]
+    assert inside.mean() > 0.6 and (diff <= 1).mean() > 0.99, ((diff <= 1).mean(), np.percentile(diff, 99))

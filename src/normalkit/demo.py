@@ -216,7 +216,7 @@ def run_demo(out_dir: Path, *, size: int = 512, log: IO[str] | None = None) -> P
     more = bake_normals(high, low, size=size, extrusion=0.1, max_distance=0.1,
                         maps=MapSettings(maps=("ao", "curvature"), rays=32, ao_distance=0.3))
     ao8 = np.round(np.clip(more.maps["ao"][..., 0], 0, 1) * 255).astype(np.uint8)
-    curv8 = np.round(np.clip(0.5 + 0.5 * more.maps["curvature"][..., 0] * 0.05, 0, 1) * 255).astype(np.uint8)
+    curv8 = np.round(np.clip(0.5 + 0.5 * more.maps["curvature"][..., 0] * 0.1, 0, 1) * 255).astype(np.uint8)
     lit = one(low, Material(name="steel", base_color=grey.base_color, roughness=0.45, normal_texture=TextureRef(0),
                             occlusion_texture=TextureRef(1)),
               [ImageData(b"", "", "baked", encode(more.normals)), ImageData(b"", "", "ao", np.repeat(ao8[..., None],

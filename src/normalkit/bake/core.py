@@ -53,10 +53,11 @@ class BakeResult:
     maps: dict[str, NDArray] = field(default_factory=dict)  #: the other maps asked for, (H, W, C) float32
 
 
-def merge_high(highs: Mesh | list[Mesh], materials: list[str] | None = None) -> HighPoly:
+def merge_high(highs: Mesh | list[Mesh], materials: list[str] | None = None, looks: list | None = None) -> HighPoly:
     """One BVH for one or several high-poly meshes (face normals where a mesh has no normals); each mesh is a
     part, named by its ``name`` (for ``id`` maps and name matching); ``materials`` names each mesh's material
-    (default: "material <its index>")."""
+    (default: "material <its index>") and ``looks`` gives each its :class:`~normalkit.bake.maps.Look` (the
+    albedo, roughness and metallic maps read them; None: white, rough, metallic factors of 1)."""
     meshes = [highs] if isinstance(highs, Mesh) else list(highs)
     if materials is None:
         materials = ["" if m.material is None else f"material {m.material}" for m in meshes]
@@ -78,7 +79,18 @@ def merge_high(highs: Mesh | list[Mesh], materials: list[str] | None = None) -> 
 
         normals = np.concatenate([m.normals if m.normals is not None else vertex_normals(m.positions, m.faces)
                                   for m in meshes])
-    return HighPoly(pos, faces, normals, part=part, names=names, materials=mat_names, material=material)
+    sets = max((len(m.uvs) for m in meshes), default=0)
+    uvs = [np.concatenate([m.uvs[k] if k < len(m.uvs) else m.uvs[0] if m.uvs else
+                           np.zeros((len(m.positions), 2), np.float32) for m in meshes]) for k in range(sets)]
+    colors = None
+    if any(m.colors is not None for m in meshes):
+        colors = np.concatenate([m.colors if m.colors is not None else np.ones((len(m.positions), 4), np.float32)
+                                 for m in meshes])
+    by_name: dict[str, object] = {}
+    for k, look in zip(materials, looks or [None] * len(meshes), strict=True):
+        by_name.setdefault(k, look)
+    return HighPoly(pos, faces, normals, part=part, names=names, materials=mat_names, material=material, uvs=uvs,
+                    colors=colors, looks=tuple(by_name[k] for k in mat_names))
 
 
 @dataclass
@@ -255,7 +267,7 @@ def _extra(hp: HighPoly, s: SurfaceSamples, tri: NDArray, bary: NDArray, n_high:
            settings: MapSettings, *, ao_distance: float, thickness_distance: float, space: str, frame: str,
            low: Mesh) -> dict[str, NDArray]:
     """The requested maps' values at the samples, from the high-poly points the bake's rays found."""
-    from .maps import RAY_MAPS, hemisphere
+    from .maps import MATERIAL_MAPS, RAY_MAPS, hemisphere
 
     want = settings.maps
     out: dict[str, NDArray] = {}
@@ -287,6 +299,30 @@ def _extra(hp: HighPoly, s: SurfaceSamples, tri: NDArray, bary: NDArray, n_high:
             out["curvature"] = curv[:, None]
     if "id" in want:
         out["id"] = (hp.part if settings.id_by == "mesh" else hp.material)[tri].astype(np.float64)[:, None]
+    material_maps = tuple(m for m in want if m in MATERIAL_MAPS)
+    if material_maps:
+        out.update(_material_values(hp, tri, bary, material_maps))
+    return out
+
+
+def _material_values(hp: HighPoly, tri: NDArray, bary: NDArray, want: tuple[str, ...]) -> dict[str, NDArray]:
+    """Albedo, roughness, metallic at the hits: each material's Look at its triangles' interpolated UVs."""
+    from .maps import CHANNELS, Look, look_values
+
+    out = {name: np.empty((len(tri), CHANNELS[name])) for name in want}
+    mat = hp.material[tri]
+    corners = hp.faces[tri]
+
+    def at(values: NDArray, sel: NDArray) -> NDArray:
+        return np.einsum("nk,nkc->nc", bary[sel], values[corners[sel]].astype(np.float64))
+
+    for mi in np.unique(mat):
+        sel = np.nonzero(mat == mi)[0]
+        look = hp.looks[mi] if mi < len(hp.looks) and hp.looks[mi] is not None else Look()
+        got = look_values(look, [at(u, sel) for u in hp.uvs], None if hp.colors is None else at(hp.colors, sel),
+                          want)
+        for name, v in got.items():
+            out[name][sel] = v
     return out
 
 
@@ -472,16 +508,16 @@ def _finish(acc: dict[str, NDArray], ids: NDArray | None, count: NDArray, covere
             padding: int) -> dict[str, NDArray]:
     """Per map: the mean of its samples (unit vectors renormalised), float32, padded from the nearest covered
     texel up to ``padding`` texels; texels beyond hold the map's neutral value."""
-    from .maps import NEUTRAL
+    from ._kernels import mean_kernel, normalize_kernel
+    from .maps import NEUTRAL, VECTOR_MAPS
 
     out: dict[str, NDArray] = {}
-    from ._kernels import mean_kernel, normalize_kernel
 
     for name, a in acc.items():
         v = np.empty(a.shape, np.float32)
         v[...] = np.asarray(NEUTRAL[name], np.float32)
         c = a.shape[-1]
-        if c == 3:  # unit vectors: the mean's direction
+        if name in VECTOR_MAPS:  # unit vectors: the mean's direction
             normalize_kernel(a.reshape(-1, 3), covered.reshape(-1), v.reshape(-1, 3))
         else:
             mean_kernel(a.reshape(-1, c), count.reshape(-1), covered.reshape(-1), v.reshape(-1, c))

@@ -23,6 +23,7 @@ bake's ray found (or its nearest point), with the high-poly's interpolated norma
 from __future__ import annotations
 
 import zlib
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numba
@@ -45,12 +46,17 @@ BAKE_MAPS = {
     "thickness": "mean distance into the high-poly (--ao-rays rays inward, capped at --thickness-distance) over "
                  "that distance: 0 thin, 1 thick",
     "id": "a colour per high-poly part (--id-by mesh) or material, made from its name",
+    "albedo": "the high-poly's base colour (factor x texture x vertex colour) at the hit, sRGB",
+    "roughness": "the high-poly's roughness (factor x metallic-roughness texture G) at the hit",
+    "metallic": "the high-poly's metalness (factor x metallic-roughness texture B) at the hit",
 }
+#: Maps read from the high-poly's materials at the hit
+MATERIAL_MAPS = ("albedo", "roughness", "metallic")
 #: Maps made from hemisphere rays (the ones --ao-rays prices)
 RAY_MAPS = ("ao", "bent_normals", "thickness")
 #: Channels each map accumulates per texel
 CHANNELS = {"normal": 3, "object_normals": 3, "height": 1, "ao": 1, "bent_normals": 3, "curvature": 1,
-            "thickness": 1, "id": 1}
+            "thickness": 1, "id": 1, "albedo": 3, "roughness": 1, "metallic": 1}
 RAY_BATCH = 1 << 20  #: hemisphere rays per Embree call
 
 
@@ -299,4 +305,55 @@ def match_key(name: str) -> str:
 
 #: What a texel no sample reached holds (beyond the padding): a flat normal, open sky, no height...
 NEUTRAL = {"normal": (0.0, 0.0, 1.0), "object_normals": (0.0, 0.0, 1.0), "height": (0.0,), "ao": (1.0,),
-           "bent_normals": (0.0, 0.0, 1.0), "curvature": (0.0,), "thickness": (0.0,), "id": (-1.0,)}
+           "bent_normals": (0.0, 0.0, 1.0), "curvature": (0.0,), "thickness": (0.0,), "id": (-1.0,),
+           "albedo": (0.0, 0.0, 0.0), "roughness": (1.0,), "metallic": (0.0,)}
+#: Maps whose three channels are unit vectors (their samples' mean is renormalised)
+VECTOR_MAPS = ("normal", "object_normals", "bent_normals")
+
+
+@dataclass(frozen=True)
+class Look:
+    """What a high-poly part's material says about its surface, for the albedo, roughness and metallic maps:
+    glTF's factors, and the textures as linear floats (base colour decoded from sRGB) with the UV set and
+    KHR_texture_transform matrix each reads."""
+
+    base_color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    base_texture: NDArray | None = None  #: (H, W, C) float32, linear
+    base_uv: tuple[int, NDArray] = (0, np.eye(3))
+    metallic: float = 1.0
+    roughness: float = 1.0
+    mr_texture: NDArray | None = None  #: (H, W, C) float32: roughness in G, metalness in B
+    mr_uv: tuple[int, NDArray] = (0, np.eye(3))
+
+
+def look_values(look: Look, uvs: list[NDArray], colors: NDArray | None, want: tuple[str, ...]) -> dict[str, NDArray]:
+    """The material maps at points of one look: ``uvs`` are the points' interpolated UV sets, ``colors`` their
+    vertex colours (linear RGBA) or None. Textures are sampled as a GPU's LINEAR + REPEAT sampler would."""
+    from .verify import bilinear
+
+    n = len(uvs[0]) if uvs else len(colors) if colors is not None else 0
+    out: dict[str, NDArray] = {}
+
+    def sample(texture: NDArray, where: tuple[int, NDArray]) -> NDArray:
+        k, m = where
+        uv = uvs[k] if k < len(uvs) else uvs[0]
+        t = np.concatenate([uv, np.ones((len(uv), 1))], 1) @ np.asarray(m, np.float64).T
+        return bilinear(texture, t[:, 0], t[:, 1])[0]
+
+    if "albedo" in want:
+        rgb = np.tile(np.asarray(look.base_color[:3], np.float64), (n, 1))
+        if look.base_texture is not None and uvs:
+            tex = sample(look.base_texture, look.base_uv)
+            rgb *= tex[:, :3] if tex.shape[1] >= 3 else tex[:, :1]
+        if colors is not None:
+            rgb *= colors[:, :3]
+        out["albedo"] = rgb
+    if "roughness" in want or "metallic" in want:
+        mr = sample(look.mr_texture, look.mr_uv) if look.mr_texture is not None and uvs else None
+        if "roughness" in want:
+            r = np.full(n, look.roughness)
+            out["roughness"] = (r * mr[:, 1] if mr is not None and mr.shape[1] > 1 else r)[:, None]
+        if "metallic" in want:
+            m = np.full(n, look.metallic)
+            out["metallic"] = (m * mr[:, 2] if mr is not None and mr.shape[1] > 2 else m)[:, None]
+    return out

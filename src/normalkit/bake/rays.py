@@ -15,7 +15,8 @@ class HighPoly:
 
     def __init__(self, positions: NDArray, faces: NDArray, normals: NDArray | None, *, part: NDArray | None = None,
                  names: tuple[str, ...] = ("",), materials: tuple[str, ...] = ("",),
-                 material: NDArray | None = None):
+                 material: NDArray | None = None, uvs: list[NDArray] | None = None, colors: NDArray | None = None,
+                 looks: tuple[Any, ...] = ()):
         from embreex import rtcore_scene
         from embreex.mesh_construction import TriangleMesh
 
@@ -33,6 +34,10 @@ class HighPoly:
         self.names = tuple(names)
         self.material = np.zeros(len(self.faces), np.int32) if material is None else np.asarray(material, np.int32)
         self.materials = tuple(materials)
+        #: per vertex: UV sets and linear RGBA vertex colours (or None); per material: its Look (or None)
+        self.uvs = [np.asarray(u, np.float32) for u in uvs or []]
+        self.colors = None if colors is None else np.asarray(colors, np.float32)
+        self.looks = tuple(looks)
         span = self.positions.max(axis=0) - self.positions.min(axis=0) if len(self.positions) else np.zeros(3)
         self.scale = float(np.linalg.norm(span.astype(np.float64))) or 1.0  #: the bounding box's diagonal
         self._curvature: NDArray | None = None
@@ -43,7 +48,9 @@ class HighPoly:
         used, faces = np.unique(self.faces[triangles], return_inverse=True)
         return HighPoly(self.positions[used], faces.reshape(-1, 3), None if self.normals is None else
                         self.normals[used], part=self.part[triangles], names=self.names,
-                        materials=self.materials, material=self.material[triangles])
+                        materials=self.materials, material=self.material[triangles],
+                        uvs=[u[used] for u in self.uvs], colors=None if self.colors is None else self.colors[used],
+                        looks=self.looks)
 
     def point_at(self, tri: NDArray, bary: NDArray) -> NDArray:
         """Surface points at (triangle, barycentrics), float64."""

@@ -176,9 +176,10 @@ def _image_of(ref: Any) -> int | None:
     return None if ref is None else ref.image
 
 
-def scene_parts(path: PathLike, what: str) -> tuple[list[Any], list[str]]:
-    """The primitives of a mesh file in world space, each named by its node (else its mesh), and the names of
-    their materials: the parts of a bake (their UV set 0, which they share)."""
+def scene_parts(path: PathLike, what: str, *, looks: bool = False) -> tuple[list[Any], list[str], list[Any]]:
+    """The primitives of a mesh file in world space, each named by its node (else its mesh), the names of their
+    materials, and with ``looks`` each one's :class:`~normalkit.bake.maps.Look` (its textures decoded; else
+    None): the parts of a bake (their UV set 0, which they share)."""
     from ..io import load_scene
 
     scene = load_scene(path)
@@ -190,16 +191,56 @@ def scene_parts(path: PathLike, what: str) -> tuple[list[Any], list[str]]:
         if any((m.tangents is None) != (meshes[0].tangents is None) for m in meshes):
             meshes = [m.with_(tangents=None) for m in meshes]
     mats = scene.materials
-    materials = [mats[m.material].name or f"material {m.material}" if m.material is not None and
-                 0 <= m.material < len(mats) else "" for m in meshes]
-    return meshes, materials
+
+    def material(m: Any) -> Any:
+        return mats[m.material] if m.material is not None and 0 <= m.material < len(mats) else None
+
+    names = [(mt.name or f"material {m.material}") if (mt := material(m)) is not None else "" for m in meshes]
+    found = [_look(scene, material(m), path) if looks else None for m in meshes]
+    return meshes, names, found
+
+
+def _look(scene: Any, mat: Any, path: PathLike) -> Any:
+    """A material's Look: factors, and its base colour (sRGB -> linear) and metallic-roughness textures as
+    floats."""
+    import numpy as np
+
+    from ..bake.maps import Look
+    from ..io import decode_image_bytes
+    from ..shading import srgb_to_linear
+
+    if mat is None:
+        return None
+    cache: dict[int, Any] = {}
+
+    def texture(ref: Any, srgb: bool) -> tuple[Any, tuple[int, Any]]:
+        if ref is None or not 0 <= ref.image < len(scene.images):
+            return None, (0, np.eye(3))
+        if ref.image not in cache:
+            im = scene.images[ref.image]
+            a = np.asarray(im.pixels) if im.pixels is not None else decode_image_bytes(
+                im.data, what=f"{path}: image {ref.image} ({im.name or im.mime_type})")
+            cache[ref.image] = a
+        a = cache[ref.image]
+        a = a.astype(np.float32) / (65535.0 if a.dtype == np.uint16 else 255.0 if a.dtype == np.uint8 else 1.0)
+        if a.ndim == 2:
+            a = a[..., None]
+        if srgb:
+            a = a.copy()
+            a[..., :3] = srgb_to_linear(a[..., :3])
+        return a, (ref.texcoord, ref.uv_matrix())
+
+    base, base_uv = texture(mat.base_color_texture, True)
+    mr, mr_uv = texture(mat.metallic_roughness_texture, False)
+    return Look(base_color=tuple(mat.base_color), base_texture=base, base_uv=base_uv, metallic=mat.metallic,
+                roughness=mat.roughness, mr_texture=mr, mr_uv=mr_uv)
 
 
 def scene_mesh(path: PathLike, what: str) -> Any:
     """All primitives of a mesh file in world space, merged into one mesh (the UV set 0 they share)."""
     from ..mesh import merge
 
-    meshes, _ = scene_parts(path, what)
+    meshes, _, _ = scene_parts(path, what)
     return meshes[0] if len(meshes) == 1 else merge(meshes, name=Path(path).stem)
 
 
@@ -232,13 +273,17 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     if report is not None:
         check_output(report, suffixes=(".json",), overwrite=overwrite, option="report")
     t0 = time.perf_counter()
-    low_parts, _ = scene_parts(low, "low-poly")
+    from ..bake.maps import MATERIAL_MAPS
+
+    low_parts, _, _ = scene_parts(low, "low-poly")
     highs: list[Any] = []
     materials: list[str] = []
+    looks: list[Any] = []
     for h in high:
-        meshes, mats = scene_parts(h, "high-poly")
+        meshes, mats, found = scene_parts(h, "high-poly", looks=any(m in MATERIAL_MAPS for m in extra))
         highs += meshes
         materials += mats
+        looks += found
     cage_mesh = scene_mesh(cage, "cage") if cage else None
     load_s = time.perf_counter() - t0
     settings = MapSettings(maps=tuple(extra), rays=o.ao_rays, ao_distance=o.ao_distance, ao_low=o.ao_low,
@@ -246,7 +291,7 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     with naming("bake"):
         if len(low_parts) > 1 and not o.match_names:  # one mesh, as the cage and the tangents see it
             low_parts = [scene_mesh(low, "low-poly")]
-        result = bake_normals(merge_high(highs, materials), low_parts, size=o.size, extrusion=o.extrusion,
+        result = bake_normals(merge_high(highs, materials, looks), low_parts, size=o.size, extrusion=o.extrusion,
                               max_distance=o.max_distance, cage=cage_mesh, samples=o.samples, padding=o.padding,
                               progress=progress, maps=settings, match_names=o.match_names)
     rep = result.report
@@ -341,6 +386,14 @@ def write_bake_map(path: Path, name: str, result: Any, options: BakeOptions, ent
         entry["colours"] = {n: "#{:02x}{:02x}{:02x}".format(*id_colour(n)) for n in names}
         meta = {"normalkit:id": f"sRGB colour per {o.id_by} name (the report lists them)"}
         pixels = (rgb / 255).astype(np.float32) if floats else np.round(rgb / 255 * top).astype(dtype)
+    elif name == "albedo":  # linear means, stored as sRGB (floats stay linear, as EXR is)
+        from ..shading import linear_to_srgb
+
+        meta = {"normalkit:albedo": "base colour, sRGB" if not floats else "base colour, linear"}
+        pixels = v if floats else np.round(np.clip(linear_to_srgb(np.clip(v, 0, 1)), 0, 1) * top).astype(dtype)
+    elif name in ("roughness", "metallic"):
+        meta = {f"normalkit:{name}": "linear, glTF's factor x texture"}
+        pixels = v[..., 0] if floats else np.round(np.clip(v[..., 0], 0, 1) * top).astype(dtype)
     else:  # ao, thickness: [0, 1]
         meta = {f"normalkit:{name}": f"{entry['rays']} rays to {entry['distance']:.6g} scene units" +
                 (", 1 = open sky" if name == "ao" else ", 1 = at least that thick")}
