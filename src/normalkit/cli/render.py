@@ -56,7 +56,8 @@ def cmd_studio(args, out: IO[str], err: IO[str]) -> int:
     if not _is_loopback(o.host):
         print(f"warning: --host {o.host}: anyone who can reach this machine on that network can use the studio",
               file=err)
-    session = Session(args.images)  # the command line's images are read (and refused) before the server starts
+    # the command line's images and bake are read (and refused) before the server starts
+    session = Session(args.images, bake=args.bake)
 
     def ready(port: int) -> None:
         shown = f"[{o.host}]" if ":" in o.host else o.host
@@ -114,6 +115,8 @@ def add_parsers(sub) -> None:
     st = sub.add_parser("studio", help="a normal-map workbench in the browser, with a live 3D preview",
                         epilog="example:\n  normalkit studio photo.jpg --open     # http://127.0.0.1:8765/")
     st.add_argument("images", nargs="*", metavar="IMAGE", help="images to start with (rocks and bricks are built in)")
+    st.add_argument("--bake", metavar="REPORT.json", help="show a bake's maps (the report of normalkit bake --report): "
+                    "each in the Baked tab, the low-poly with its normal map in the 3D view")
     add_options(st, StudioOptions)
     st.set_defaults(func=cmd_studio)
 

@@ -327,6 +327,11 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     rep.seconds["load"] = round(load_s, 3)
     rep.seconds["write"] = round(time.perf_counter() - t, 3)
     summary["seconds"] = rep.seconds
+    # what was baked from what (absolute paths: `normalkit studio --bake REPORT.json` shows them)
+    summary["inputs"] = {"high": [str(Path(h).resolve()) for h in high], "low": str(Path(low).resolve()),
+                         "cage": str(Path(cage).resolve()) if cage else None, "y": o.y}
+    summary["outputs"] = {"normal": str(Path(outputs[0]).resolve()),
+                          **{name: str(p.resolve()) for name, p in extra.items()}}
     if report is not None:
         outputs.append(write_report(report, summary, dst, overwrite=overwrite, indent=2))
     fb = rep.fallbacks

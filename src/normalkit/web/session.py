@@ -52,9 +52,14 @@ def safe_name(name: str) -> str:
 class Session:
     """Images by id, in the order they came; a token that the page sends with every upload."""
 
-    def __init__(self, paths: list[str] | None = None, *, builtins: bool = True):
+    def __init__(self, paths: list[str] | None = None, *, builtins: bool = True, bake: str | None = None):
         from ..io import read_image
 
+        self.bake = None  #: a bake's outputs to show (normalkit.web.bake.BakeView), from ``--bake REPORT.json``
+        if bake is not None:
+            from .bake import load_bake
+
+            self.bake = load_bake(bake)
         self.token = secrets.token_urlsafe(24)
         self.folder = Path(tempfile.mkdtemp(prefix="normalkit-studio-"))
         self.images: dict[str, Entry] = {}

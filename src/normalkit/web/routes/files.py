@@ -32,7 +32,9 @@ def state(st: StudioDep):
     return {"images": images, "options": schema(GenerateOptions), "convert": schema(ConvertOptions),
             "formats": list(S.FORMATS), "meshes": list(MESHES),
             "format_bits": {f: list(INTEGER_BITS.get(suffix, ())) for f, suffix in S.FORMATS.items()},
-            "maps": {m: [f for f, suffix in S.FORMATS.items() if suffix in map_suffixes(m)] for m in S.MAPS}}
+            "maps": {m: [f for f, suffix in S.FORMATS.items() if suffix in map_suffixes(m)] for m in S.MAPS},
+            "bake": None if st.session.bake is None else {"name": st.session.bake.name,
+                                                         "maps": list(st.session.bake.files)}}
 
 
 @router.get("/api/environment")

@@ -68,9 +68,7 @@ async def user_mesh(request: Request, name: str = "model.glb"):
     import tempfile
     from pathlib import Path
 
-    from ...mesh import vertex_normals
     from ...ops.meshes import scene_mesh
-    from ...tangents import compute_tangents
 
     data = await read_body(request)
     safe = S.safe_name(name)
@@ -81,8 +79,17 @@ async def user_mesh(request: Request, name: str = "model.glb"):
             m = scene_mesh(str(path), "model")
         except NormalkitError as exc:
             raise NormalkitError(str(exc).replace(str(path), safe)) from None
+    return view_payload(m, safe)
+
+
+def view_payload(m, name: str) -> dict:
+    """A model as the 3D view takes it: normals and tangents (the file's, or computed as ``normalkit tangents``
+    and the bake compute them), centred and scaled to radius 1."""
+    from ...mesh import vertex_normals
+    from ...tangents import compute_tangents
+
     if not m.uvs:
-        raise NormalkitError(f"{safe}: has no texture coordinates, so a normal map cannot be placed on it")
+        raise NormalkitError(f"{name}: has no texture coordinates, so a normal map cannot be placed on it")
     if m.normals is None:
         m = m.with_(normals=vertex_normals(m.positions, m.faces))
     tangents = "file"
@@ -92,4 +99,25 @@ async def user_mesh(request: Request, name: str = "model.glb"):
     lo, hi = m.positions.min(axis=0), m.positions.max(axis=0)  # fit the view: centred, within radius 1
     centred = m.positions - (lo + hi) / 2
     scale = 1.0 / max(float(np.sqrt((centred * centred).sum(axis=1).max())), 1e-12)
-    return {**_mesh_payload(m.with_(positions=centred * scale, name=safe)), "tangents": tangents}
+    return {**_mesh_payload(m.with_(positions=centred * scale, name=name)), "tangents": tangents}
+
+
+@router.get("/api/bake/mesh")
+def bake_mesh(request: Request):
+    """The bake's low-poly (``normalkit studio --bake``), as the 3D view takes it."""
+    return _bake(request).mesh
+
+
+@router.get("/api/bake/map.png")
+def bake_map(request: Request, map: str = "normal"):  # noqa: A002 - the query's name
+    """One of the bake's maps as an 8-bit PNG to look at."""
+    from fastapi import Response
+
+    return Response(_bake(request).png(map), media_type="image/png")
+
+
+def _bake(request: Request):
+    view = request.app.state.studio.session.bake
+    if view is None:
+        raise NormalkitError("bake: this studio shows no bake (start it with normalkit studio --bake REPORT.json)")
+    return view

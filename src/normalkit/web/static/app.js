@@ -17,6 +17,8 @@ let heightImage = null;
 const surfaces = { ao: null, curvature: null };  // the AO and curvature views' images (made for their tab)
 let textureStale = true;  // the GL texture is made from mapImage when a GL view draws (not on every 2D change)
 let albedoImage = null;
+const baked = {};         // normalkit studio --bake: the bake's maps by name (ImageBitmaps, fetched when shown)
+let bakeActive = false;   // the 3D view shows the bake's low-poly with its own maps (not the generated map)
 let view = "3d";
 let viewer = null;
 let zoom = { scale: 0, x: 0, y: 0 };  // scale 0: fit
@@ -215,7 +217,17 @@ function setUp() {
   fillSelect("map", Object.keys(state.maps), "normal");
   formatBits();
   fillSelect("mesh", state.meshes, "sphere");
+  if (state.bake) {  // normalkit studio --bake: its maps in the Baked tab, its low-poly in the Mesh list
+    fillSelect("baked_map", state.bake.maps, "normal");
+    document.querySelector('[data-view="baked"]').hidden = false;
+    $("mesh").append(make("option", { value: "bake", textContent: `bake: ${state.bake.name} (its own maps)` }));
+  }
   resetOptions();
+}
+
+async function bakedImage(name) {
+  if (!baked[name]) baked[name] = await bitmap(await api("/api/bake/map.png?" + new URLSearchParams({ map: name })));
+  return baked[name];
 }
 
 // ------------------------------------------------------------------ the map, from the server
@@ -307,7 +319,8 @@ async function updateCommand() {
 // ------------------------------------------------------------------ 2D views: map, height, tiling (zoom, pan)
 function draw2d() {
   const c = $("flat");
-  const img = view === "height" ? heightImage : view in surfaces ? surfaces[view] : mapImage;
+  const img = view === "baked" ? baked[$("baked_map").value]
+    : view === "height" ? heightImage : view in surfaces ? surfaces[view] : mapImage;
   if (!img) return;
   const box = $("pan").getBoundingClientRect();
   const cw = Math.max(1, Math.floor(box.width)), ch = Math.max(1, Math.floor(box.height));
@@ -327,7 +340,8 @@ function draw2d() {
   const what = { map: "The normal map as stored (RGB = XYZ · 0.5 + 0.5)", height: "The height the map is made from",
                  ao: "Ambient occlusion of the same relief (white: the whole sky seen)",
                  curvature: "Curvature of the same relief (mid-grey flat, light bumps, dark hollows)",
-                 tile: "The map tiled 3×3: seams show where the edges do not match" }[view];
+                 tile: "The map tiled 3×3: seams show where the edges do not match",
+                 baked: `The bake's ${$("baked_map").value.replace("_", " ")} map (normalkit bake; 8-bit to look at)` }[view];
   $("flat_caption").textContent = `${what}; ${iw}×${ih} texels` + (iw !== img.width ? ` (a ${img.width}×${img.height} preview while the control moves).` : ".");
 }
 
@@ -359,8 +373,8 @@ async function draw() {
 
 async function draw3d() {
   if (!viewer || !viewer.mesh) return;
-  if (textureStale && mapImage) { viewer.setTexture("normal", mapImage); textureStale = false; }
-  if (albedoFor !== $("image").value) await loadAlbedo();
+  if (textureStale && mapImage && !bakeActive) { viewer.setTexture("normal", mapImage); textureStale = false; }
+  if (albedoFor !== $("image").value && !bakeActive) await loadAlbedo();
   const c = $("gl");
   const box = $("gl_box").getBoundingClientRect();  // the canvas fills its box; its pixels follow the box
   const scale = moving ? 0.5 : 1;  // half resolution while the view moves, full when it stops
@@ -393,9 +407,25 @@ function lightingControls() {  // the sliders that mean something for the chosen
 let userMesh = null;  // the user's model (its payload), listed in the Mesh dropdown once loaded
 
 async function loadMesh(name) {
-  if (name === "user" && userMesh) viewer.setMesh(userMesh);
-  else viewer.setMesh(await (await api(`/api/mesh/${name}`)).json());
+  const wasBake = bakeActive;
+  bakeActive = name === "bake" && view === "3d";
+  if (wasBake && !bakeActive) { textureStale = true; albedoFor = null; }  // the generated map and colour again
+  if (bakeActive) {  // the low-poly with the maps baked for it, at its own UVs (UV scale 1)
+    viewer.setMesh(await (await api("/api/bake/mesh")).json());
+    viewer.setTexture("normal", await bakedImage("normal"));
+    viewer.setTexture("base", state.bake.maps.includes("albedo") ? await bakedImage("albedo") : grey());
+    $("uv_scale").value = "1";
+  } else if (name === "user" && userMesh) viewer.setMesh(userMesh);
+  else viewer.setMesh(await (await api(`/api/mesh/${name === "bake" ? "sphere" : name}`)).json());
   await draw();
+}
+
+function grey() {  // a light grey colour texture, for a bake without albedo
+  const c = make("canvas", { width: 1, height: 1 });
+  const ctx = c.getContext("2d");
+  ctx.fillStyle = "#b4b4b4";
+  ctx.fillRect(0, 0, 1, 1);
+  return c;
 }
 
 function setView(v) {
@@ -409,6 +439,8 @@ function setView(v) {
   $("stage").classList.toggle("gl", gl);
   if (v === "lit") { camera.azimuth = 0; camera.elevation = 0; camera.distance = 3.2; return loadMesh("plane"); }
   if (v === "3d") return loadMesh($("mesh").value);
+  $("baked_map").hidden = v !== "baked";
+  if (v === "baked") return bakedImage($("baked_map").value).then(draw2d).catch((e) => showError(e));
   return (v === "height" && !heightImage) || (v in surfaces && !surfaces[v]) ? refresh() : draw();
 }
 
@@ -514,6 +546,7 @@ function wire() {
                     "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy"]) $(id).addEventListener("input", () => draw());
   $("lighting").addEventListener("input", lightingControls);
   $("mesh").addEventListener("change", () => loadMesh($("mesh").value));
+  $("baked_map").addEventListener("change", () => bakedImage($("baked_map").value).then(draw2d).catch((e) => showError(e)));
   $("mesh_file").addEventListener("change", async () => {
     const f = $("mesh_file").files[0];
     if (!f) return;
