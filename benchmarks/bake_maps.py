@@ -1,6 +1,6 @@
 """The baker's other maps beside Blender Cycles' AO bake of the same pair, size and ray count, in one run.
 
-    python benchmarks/bake_maps.py [--size 2048] [--rays 64] [--resolution 708] [--repeat 3]
+    python benchmarks/bake_maps.py [--size 2048] [--rays 64] [--resolution 708] [--repeat 3] [--pair panel|torus]
 
 On the ~1M-triangle bolted panel (normalkit.bake.examples.panel_pair) it prints, as medians of whole processes:
 - `normalkit bake` (the normal map alone), with the maps that share its rays (object normals, height,
@@ -40,16 +40,19 @@ def main() -> int:
     ap.add_argument("--resolution", type=int, default=708, help="panel grid: 2 * N² high-poly triangles")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--distance", type=float, default=0.3, help="AO distance, scene units (the panel is 2 wide)")
+    ap.add_argument("--pair", choices=("panel", "torus"), default="panel",
+                    help="the ~1M-triangle panel, or a rippled torus (518k triangles) whose sides occlude each other")
     ap.add_argument("--times-only", action="store_true", help="only normalkit's times (no reference, no peer)")
     args = ap.parse_args()
 
-    from normalkit.bake.examples import panel_pair
+    from normalkit.bake.examples import panel_pair, torus_pair
     from normalkit.io import read_image, write_gltf
     from normalkit.scene import Instance, Scene
     from normalkit.tangents import compute_tangents
 
-    high, low = panel_pair(resolution=args.resolution)
+    high, low = panel_pair(resolution=args.resolution) if args.pair == "panel" else torus_pair()
     low, _ = compute_tangents(low)
+    reach = ["0.1", "0.1"] if args.pair == "panel" else ["0.05", "0.06"]  # extrusion, max distance
     exe = str(Path(sys.executable).with_name("normalkit"))
     size = str(args.size)
     with tempfile.TemporaryDirectory() as d:
@@ -58,7 +61,7 @@ def main() -> int:
         write_gltf(hp, Scene(instances=[Instance(high, np.eye(4))]))
         write_gltf(lp, Scene(instances=[Instance(low, np.eye(4))]))
         base = [exe, "bake", "--high", str(hp), "--low", str(lp), "-o", str(tmp / "n.png"), "--size", size,
-                "--extrusion", "0.1", "--max-distance", "0.1", "--force"]
+                "--extrusion", reach[0], "--max-distance", reach[1], "--force"]
         shared = ["--object-normals", str(tmp / "obj.png"), "--height", str(tmp / "h.png"), "--curvature",
                   str(tmp / "c.png"), "--id", str(tmp / "id.png")]
         ao = ["--ao", str(tmp / "ao.exr"), "--ao-rays", str(args.rays), "--ao-distance", str(args.distance)]
@@ -93,7 +96,8 @@ def main() -> int:
         for seed in (1, 2):
             out = tmp / f"blender{seed}.exr"
             res = subprocess.run([blender, "-b", "--factory-startup", "--python", str(peer), "--", "ao", str(hp),
-                                  str(lp), str(out), size, "0.1", "0.2", str(args.rays), str(args.distance),
+                                  str(lp), str(out), size, reach[0], str(float(reach[0]) + float(reach[1])),
+                                  str(args.rays), str(args.distance),
                                   str(seed)], capture_output=True, text=True, check=True)
             runs.append((float(res.stdout.split("seconds=")[1].split()[0]),
                          read_image(out).pixels[..., 0].astype(np.float64)))

@@ -51,3 +51,21 @@ def panel_pair(*, resolution: int = 512, size: float = 2.0, seed: int = 5) -> tu
     faces = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
     high = Mesh(positions=pos, faces=faces, normals=vertex_normals(pos, faces), name="panel_high")
     return high, plane(size, size).with_(name="panel_low")
+
+
+def torus_pair(*, rings: int = 720, sides: int = 360, amplitude: float = 0.02, seed: int = 7) -> tuple[Mesh, Mesh]:
+    """(high, low): a torus (major radius 1, minor 0.35) with ripples and dents along its normals (2 * rings *
+    sides triangles), and a coarse torus of 48 x 24 quads: curved surfaces that occlude each other across the
+    hole, for AO beside a peer."""
+    from ..mesh import torus
+
+    t = torus(1.0, 0.35, rings=rings, sides=sides)
+    u, v = t.uvs[0][:, 0].astype(np.float64) * 2 * np.pi, t.uvs[0][:, 1].astype(np.float64) * 2 * np.pi
+    rng = np.random.default_rng(seed)
+    h = amplitude * np.sin(24 * u) * np.sin(6 * v)
+    for cu, cv in rng.uniform(0, 2 * np.pi, (12, 2)):
+        d2 = (np.angle(np.exp(1j * (u - cu))) / 0.12) ** 2 + (np.angle(np.exp(1j * (v - cv))) / 0.35) ** 2
+        h -= 2 * amplitude * np.exp(-d2)
+    pos = t.positions + t.normals * h[:, None].astype(np.float32)
+    high = Mesh(positions=pos, faces=t.faces, normals=vertex_normals(pos, t.faces), name="torus_high")
+    return high, torus(1.0, 0.35).with_(name="torus_low")
