@@ -66,6 +66,7 @@ def torus_pair(*, rings: int = 720, sides: int = 360, amplitude: float = 0.02, s
     for cu, cv in rng.uniform(0, 2 * np.pi, (12, 2)):
         d2 = (np.angle(np.exp(1j * (u - cu))) / 0.12) ** 2 + (np.angle(np.exp(1j * (v - cv))) / 0.35) ** 2
         h -= 2 * amplitude * np.exp(-d2)
+    assert t.normals is not None  # torus() makes them
     pos = t.positions + t.normals * h[:, None].astype(np.float32)
     high = Mesh(positions=pos, faces=t.faces, normals=vertex_normals(pos, t.faces), name="torus_high")
     return high, torus(1.0, 0.35).with_(name="torus_low")
