@@ -360,3 +360,20 @@ def test_any_manifest_row_is_a_job_or_one_line(row):
         return
     json.dumps(job.option_values)  # what the ledger and the worker get is JSON
     assert job.command in ("generate", "convert", "check", "blend", "height", "encode", "tangents", "bake", "render")
+
+
+def test_fbx_reader_bytes(tmp_path_factory):
+    """Blender's FBX, mutated: refused with NormalkitError (a crash of ufbx in its child process included) or
+    read. Each example parses in a child process, so this runs fewer of them."""
+    pytest.importorskip("ufbx")
+    from normalkit.io import load_scene
+
+    folder = tmp_path_factory.mktemp("fbx")
+    valid = (Path(__file__).parent / "assets" / "fbx" / "rock_low.fbx").read_bytes()
+
+    @settings(FUZZ, max_examples=max(10, EXAMPLES // 6))
+    @given(mutated(valid))
+    def check(blob):
+        _contract(load_scene, folder / "f.fbx", blob)
+
+    check()

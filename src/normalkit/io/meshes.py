@@ -94,8 +94,14 @@ def _precheck(path: Path) -> None:
                                      f"({', '.join(f'{v} {k}' for k, v in counts.items())}), the file has {rows}")
 
 
+def _read_fbx(path: Path) -> Scene:
+    from .fbx import read_fbx
+
+    return read_fbx(path)
+
+
 LOADERS: dict[str, Callable[[Path], Scene]] = {
-    ".gltf": read_gltf, ".glb": read_gltf, ".obj": _read_trimesh, ".ply": _read_trimesh,
+    ".gltf": read_gltf, ".glb": read_gltf, ".obj": _read_trimesh, ".ply": _read_trimesh, ".fbx": _read_fbx,
 }
 
 

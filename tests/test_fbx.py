@@ -1,0 +1,188 @@
+"""FBX through ufbx (normalkit.io.fbx), against files Blender 3.4 wrote and the data Blender itself held when it
+wrote them (tests/tools/blender_fbx.py made tests/assets/fbx/), against the glTF they came from, and hand-written
+ASCII files for units and axes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from normalkit.io import load_scene
+
+from .test_cli import run
+
+pytest.importorskip("ufbx")
+ASSETS = __import__("pathlib").Path(__file__).parent / "assets"
+FBX = ASSETS / "fbx"
+
+
+def world_mesh(scene):
+    assert len(scene.instances) == 1
+    inst = scene.instances[0]
+    return inst.mesh.transformed(inst.world)
+
+
+def angles(a, b):
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b)))
+
+
+def test_a_blender_fbx_reads_as_blender_held_it_and_as_the_gltf_it_came_from():
+    fbx = world_mesh(load_scene(FBX / "NormalTangentMirrorTest.fbx"))
+    gltf = world_mesh(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"))
+    blender = np.load(FBX / "NormalTangentMirrorTest.blender.npz")
+    corners = fbx.faces.reshape(-1)  # Blender's polygons are triangles here: its loops in our corner order
+    assert np.abs(fbx.positions[corners] - blender["position"]).max() < 1e-5
+    assert np.abs(fbx.uvs[0][corners] - blender["uv"]).max() < 1e-6
+    assert angles(fbx.normals[corners], blender["normal"]).max() < 0.01
+    assert angles(fbx.tangents[corners, :3], blender["tangent"]).max() < 0.01  # the tangents Blender wrote
+    assert np.array_equal(fbx.tangents[corners, 3], blender["sign"])
+    # and the glTF's own: positions, UVs, normals, TANGENT with its mirrored (w = -1) islands
+    g = gltf.faces.reshape(-1)
+    assert np.abs(fbx.positions[corners] - gltf.positions[g]).max() < 1e-5
+    assert np.abs(fbx.uvs[0][corners] - gltf.uvs[0][g]).max() < 1e-6
+    assert angles(fbx.normals[corners], gltf.normals[g]).max() < 0.01
+    assert angles(fbx.tangents[corners, :3], gltf.tangents[g, :3]).max() < 0.01
+    assert np.array_equal(fbx.tangents[corners, 3], gltf.tangents[g, 3]) and (gltf.tangents[g, 3] < 0).sum() > 80
+
+
+def test_info_and_tangents_read_fbx(tmp_path):
+    import json
+
+    code, text, err = run("info", str(FBX / "NormalTangentMirrorTest.fbx"), "--json")
+    assert code == 0, err
+    info = json.loads(text)
+    prim = info["primitives"][0]
+    assert "TANGENT" in prim["attributes"] and prim["has_tangents"] and info["materials"][0]["normal_map"] is not None
+    out = tmp_path / "t.glb"
+    code, text, err = run("tangents", str(FBX / "rock_low.fbx"), "-o", str(out))
+    assert code == 0, err
+    t = world_mesh(load_scene(out))
+    blender = np.load(FBX / "rock_low.blender.npz")
+    # normalkit's MikkTSpace on the FBX's mesh against Blender's on its own: the same algorithm, one answer
+    assert np.median(angles(t.tangents[t.faces.reshape(-1), :3], blender["tangent"])) < 0.01
+
+
+def test_the_fbx_renders_as_its_gltf(renderer):
+    from normalkit.render import Camera, RenderSettings
+
+    settings = RenderSettings(size=(240, 160), camera=Camera(eye=(0.0, 0.2, 3.0)), shading="phong", samples=1)
+    a = renderer.render(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"), settings).pixels
+    b = renderer.render(load_scene(FBX / "NormalTangentMirrorTest.fbx"), settings).pixels
+    both = (a[..., 3] > 0) & (b[..., 3] > 0)
+    diff = np.abs(a[..., :3].astype(int) - b[..., :3].astype(int))[both]
+    assert both.mean() > 0.3 and diff.mean() < 1.0 and np.percentile(diff, 99) <= 2, (diff.mean(), diff.max())
+
+
+def test_a_bake_from_an_fbx_pair_is_the_bake_from_its_gltf_pair(tmp_path):
+    pytest.importorskip("embreex")
+    from normalkit.bake.examples import bumpy_sphere_pair
+    from normalkit.io import read_image, write_gltf
+    from normalkit.scene import Instance, Scene
+    from normalkit.tangents import compute_tangents
+
+    high, low = bumpy_sphere_pair(subdivisions=4)  # what Blender read to write the FBX pair
+    low, _ = compute_tangents(low)
+    write_gltf(tmp_path / "h.glb", Scene(instances=[Instance(high, np.eye(4))]))
+    write_gltf(tmp_path / "l.glb", Scene(instances=[Instance(low, np.eye(4))]))
+    common = ["--size", "128", "--extrusion", "0.1", "--max-distance", "0.2"]
+    assert run("bake", "--high", str(tmp_path / "h.glb"), "--low", str(tmp_path / "l.glb"), "-o",
+               str(tmp_path / "g.png"), *common)[0] == 0
+    code, _, err = run("bake", "--high", str(FBX / "rock_high.fbx"), "--low", str(FBX / "rock_low.fbx"), "-o",
+                       str(tmp_path / "f.png"), *common)
+    assert code == 0, err
+    g, f = read_image(tmp_path / "g.png").pixels.astype(int), read_image(tmp_path / "f.png").pixels.astype(int)
+    assert np.abs(g - f).max() <= 1 and (g != f).mean() < 0.05
+
+
+ASCII = """; FBX 7.4.0 project file
+FBXHeaderExtension:  {{
+\tFBXHeaderVersion: 1003
+\tFBXVersion: 7400
+}}
+GlobalSettings:  {{
+\tVersion: 1000
+\tProperties70:  {{
+\t\tP: "UpAxis", "int", "Integer", "",{up}
+\t\tP: "UpAxisSign", "int", "Integer", "",1
+\t\tP: "FrontAxis", "int", "Integer", "",{front}
+\t\tP: "FrontAxisSign", "int", "Integer", "",{front_sign}
+\t\tP: "CoordAxis", "int", "Integer", "",0
+\t\tP: "CoordAxisSign", "int", "Integer", "",1
+\t\tP: "UnitScaleFactor", "double", "Number", "",{unit}
+\t}}
+}}
+Objects:  {{
+\tGeometry: 1000, "Geometry::quad", "Mesh" {{
+\t\tVertices: *12 {{
+\t\t\ta: 0,0,0,1,0,0,1,1,0,0,1,0
+\t\t}}
+\t\tPolygonVertexIndex: *4 {{
+\t\t\ta: 0,1,2,-4
+\t\t}}
+\t\tGeometryVersion: 124
+\t\tLayerElementUV: 0 {{
+\t\t\tVersion: 101
+\t\t\tName: "UVMap"
+\t\t\tMappingInformationType: "ByPolygonVertex"
+\t\t\tReferenceInformationType: "IndexToDirect"
+\t\t\tUV: *8 {{
+\t\t\t\ta: 0,0,1,0,1,1,0,0.25
+\t\t\t}}
+\t\t\tUVIndex: *4 {{
+\t\t\t\ta: 0,1,2,3
+\t\t\t}}
+\t\t}}
+\t\tLayer: 0 {{
+\t\t\tVersion: 100
+\t\t\tLayerElement:  {{
+\t\t\t\tType: "LayerElementUV"
+\t\t\t\tTypedIndex: 0
+\t\t\t}}
+\t\t}}
+\t}}
+\tModel: 2000, "Model::quad_low", "Mesh" {{
+\t\tVersion: 232
+\t}}
+}}
+Connections:  {{
+\tC: "OO",2000,0
+\tC: "OO",1000,2000
+}}
+"""
+
+
+def test_ascii_fbx_units_and_axes_become_gltfs(tmp_path):
+    """A quad in an ASCII FBX: centimetres become metres; a Z-up file's up becomes +Y, right stays +X and the
+    frame stays right-handed; the quad is fanned into two triangles; v is flipped."""
+    p = tmp_path / "quad.fbx"
+    p.write_text(ASCII.format(up=1, front=2, front_sign=1, unit=100))  # UnitScaleFactor 100: metres
+    m = world_mesh(load_scene(p))
+    assert len(m.faces) == 2  # the quad, fanned
+    assert np.allclose(np.sort(m.positions, axis=0)[-1], [1, 1, 0])  # metres already: 1 unit = 1 m
+    inst = load_scene(p).instances[0]
+    assert inst.name == "quad_low"
+    q = tmp_path / "quad_cm.fbx"
+    q.write_text(ASCII.format(up=1, front=2, front_sign=1, unit=1))  # UnitScaleFactor 1: centimetres
+    assert np.allclose(world_mesh(load_scene(q)).positions.max(axis=0), [0.01, 0.01, 0])
+    uv = world_mesh(load_scene(p)).uvs[0]
+    assert np.allclose(np.sort(uv[:, 1]), [0.0, 0.75, 1.0, 1.0])  # v = 0, 0, 1, 0.25 in the file: v' = 1 - v
+    z = tmp_path / "quad_zup.fbx"
+    z.write_text(ASCII.format(up=2, front=1, front_sign=-1, unit=100))
+    zm = world_mesh(load_scene(z))
+    # the file's (0, 1, 0) lies along its front axis, not up: in glTF it stays in the ground plane (y = 0)
+    assert np.allclose(zm.positions[:, 1], 0, atol=1e-6) and np.allclose(zm.positions[:, 0].max(), 1)
+    n = np.cross(*(zm.positions[zm.faces[0, 1:]] - zm.positions[zm.faces[0, 0]]))
+    assert abs(n[1]) > 0.9  # the quad faces the file's up, +Y in glTF
+
+
+def test_broken_fbx_files_are_refused_with_one_line(tmp_path):
+    whole = (FBX / "rock_low.fbx").read_bytes()
+    cases = {"truncated.fbx": whole[: len(whole) // 2], "garbage.fbx": b"Kaydara FBX Binary  \x00" + bytes(200),
+             "empty.fbx": b"", "text.fbx": b"this is not an fbx file\n" * 20}
+    for name, data in cases.items():
+        p = tmp_path / name
+        p.write_bytes(data)
+        out = tmp_path / f"{name}.glb"
+        code, _, err = run("tangents", str(p), "-o", str(out))
+        assert code == 2 and name in err and len(err.strip().splitlines()) == 1, (name, err)
+        assert not out.exists()
