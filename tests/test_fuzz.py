@@ -377,3 +377,25 @@ def test_fbx_reader_bytes(tmp_path_factory):
         _contract(load_scene, folder / "f.fbx", blob)
 
     check()
+
+
+@pytest.mark.parametrize("name", ["rock_low.usdz", "quad.usda"])
+def test_usd_reader_bytes(name, tmp_path_factory):
+    """three.js's USDZ and a USD text layer, mutated: refused with NormalkitError or read."""
+    pytest.importorskip("pxr")
+    from normalkit.io import load_scene
+
+    folder = tmp_path_factory.mktemp("usd")
+    if name.endswith(".usdz"):
+        valid = (Path(__file__).parent / "assets" / "usd" / name).read_bytes()
+    else:
+        from .test_usd import QUAD
+
+        valid = QUAD.format(up="Z", mpu=0.01, orientation="rightHanded").encode()
+
+    @settings(FUZZ, max_examples=max(20, EXAMPLES // 3))
+    @given(mutated(valid))
+    def check(blob):
+        _contract(load_scene, folder / name, blob)
+
+    check()

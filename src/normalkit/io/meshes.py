@@ -100,8 +100,15 @@ def _read_fbx(path: Path) -> Scene:
     return read_fbx(path)
 
 
+def _read_usd(path: Path) -> Scene:
+    from .usd import read_usd
+
+    return read_usd(path)
+
+
 LOADERS: dict[str, Callable[[Path], Scene]] = {
     ".gltf": read_gltf, ".glb": read_gltf, ".obj": _read_trimesh, ".ply": _read_trimesh, ".fbx": _read_fbx,
+    ".usd": _read_usd, ".usda": _read_usd, ".usdc": _read_usd, ".usdz": _read_usd,
 }
 
 

@@ -16,7 +16,7 @@ from ._files import check_output, naming, write_report
 from ._result import Result
 
 PathLike = str | os.PathLike
-MESH_SUFFIXES = (".glb", ".gltf")
+MESH_SUFFIXES = (".glb", ".gltf", ".usda", ".usdc", ".usd")  #: what ``tangents`` writes: glTF, or USD
 TANGENT_METHODS = ("mikktspace", "lengyel")
 
 
@@ -95,7 +95,8 @@ def each_primitive(scene: Any, make: Any) -> None:
 
 def tangents(input: PathLike, output: PathLike, options: TangentsOptions = TangentsOptions(), *,  # noqa: A002, B008
              overwrite: bool = False) -> Result:
-    """Compute tangents for every primitive of a mesh file and write glTF with TANGENT."""
+    """Compute tangents for every primitive of a mesh file and write glTF with TANGENT (or USD with a
+    ``primvars:tangents``, for a .usda/.usdc/.usd output)."""
     from ..io import load_scene, write_gltf
     from ..tangents import compute_tangents
 
@@ -119,7 +120,12 @@ def tangents(input: PathLike, output: PathLike, options: TangentsOptions = Tange
         return out
 
     each_primitive(scene, make)
-    path = write_gltf(output, scene, overwrite=overwrite)
+    if Path(output).suffix.lower() in (".usda", ".usdc", ".usd"):
+        from ..io.usd import write_usd
+
+        path = write_usd(output, scene, overwrite=overwrite)
+    else:
+        path = write_gltf(output, scene, overwrite=overwrite)
     seconds = round(time.perf_counter() - t0, 3)
     report = {"method": options.method, **totals, "primitives": count[0], "uv_sets": sets, "seconds": seconds,
               "notes": notes, "output": str(output)}

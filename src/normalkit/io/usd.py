@@ -1,0 +1,358 @@
+"""USD (.usd, .usda, .usdc, .usdz) into and out of a :class:`~normalkit.scene.Scene`, through Pixar's
+``usd-core``.
+
+Read (docs/conventions.md, "USD"): every ``UsdGeom.Mesh`` (points, face counts and indices, ``orientation``),
+its normals (the ``primvars:normals`` primvar over the ``normals`` attribute, any interpolation) and its
+texture-coordinate primvars (``st`` first, then the others by name, indexed or not, any interpolation), a
+``primvars:tangents`` (float4, w the handedness: what :func:`write_usd` writes), the transform to the world,
+the stage's up axis and ``metersPerUnit`` (to glTF's Y-up metres), and the bound ``UsdPreviewSurface``:
+``diffuseColor`` (value or texture), ``roughness``, ``metallic`` and the ``normal`` texture with its UV set (the
+``UsdPrimvarReader_float2`` feeding it). USD's ``st`` has v upward: v' = 1 - v. A mesh with a subdivision
+scheme is read as its control cage (not subdivided). Layers and textures outside the model's folder (or its
+.usdz package) are refused before the stage is composed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import NormalkitError
+from ..scene import ImageData, Instance, Material, Scene, TextureRef
+
+USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
+WRITE_USD_SUFFIXES = (".usda", ".usdc", ".usd")
+MAX_CORNERS = 200_000_000
+
+
+def _pxr(p: Path):
+    try:
+        from pxr import Usd  # noqa: F401
+    except ImportError:
+        raise NormalkitError(f"{p}: reading and writing USD needs usd-core (pip install usd-core)") from None
+    import pxr
+
+    return pxr
+
+
+def _check_layers(p: Path) -> None:
+    """Every layer the file composes (sublayers, references, payloads) must lie in its folder or package."""
+    from pxr import Sdf
+
+    folder = p.resolve().parent
+    seen: set[str] = set()
+    todo = [str(p.resolve())]
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        try:
+            layer = Sdf.Layer.FindOrOpen(path)
+        except Exception as exc:  # pxr raises Tf errors of its own kinds
+            raise NormalkitError(f"{p}: not a readable USD file ({_first_line(exc)})") from None
+        if layer is None:
+            raise NormalkitError(f"{p}: not a readable USD file")
+        for dep in layer.GetCompositionAssetDependencies():
+            if not dep:
+                continue
+            if "[" in path or path.endswith(".usdz"):  # inside a package: its own files
+                continue
+            target = (Path(path).parent / dep).resolve()
+            if folder != target and folder not in target.parents:
+                raise NormalkitError(f"{p}: layer {dep[:80]!r}: outside the model's folder; refused")
+            todo.append(str(target))
+
+
+def _first_line(exc: BaseException) -> str:
+    try:
+        text = " ".join(str(exc).split())
+    except Exception:  # pxr's messages can hold bytes that are not UTF-8 (a damaged file's)
+        text = type(exc).__name__
+    return "".join(c if c.isprintable() else "?" for c in text)[:300]
+
+
+def read_usd(path: Path) -> Scene:
+    p = Path(path)
+    if not p.is_file():
+        raise NormalkitError(f"{p}: no such file")
+    _pxr(p)
+    from pxr import Usd, UsdGeom
+
+    _check_layers(p)
+    try:
+        stage = Usd.Stage.Open(str(p))
+    except Exception as exc:
+        raise NormalkitError(f"{p}: not a readable USD file ({_first_line(exc)})") from None
+    if stage is None:
+        raise NormalkitError(f"{p}: not a readable USD file")
+    up = UsdGeom.GetStageUpAxis(stage)
+    meters = float(UsdGeom.GetStageMetersPerUnit(stage)) or 1.0
+    root = np.eye(4) * meters
+    root[3, 3] = 1.0
+    if up == UsdGeom.Tokens.z:  # Z-up to glTF's Y-up: (x, y, z) -> (x, z, -y)
+        root = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]], np.float64) @ root
+    materials: list[Material] = []
+    images: list[ImageData] = []
+    mat_of: dict[str, tuple[int, list[str]]] = {}
+    image_of: dict[str, int] = {}
+    instances: list[Instance] = []
+    for prim in stage.Traverse():
+        if not prim.IsA(UsdGeom.Mesh):
+            continue
+        imageable = UsdGeom.Imageable(prim)
+        if imageable.ComputeVisibility() == UsdGeom.Tokens.invisible:
+            continue
+        world = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()),
+                         np.float64).T  # USD's matrices act on row vectors
+        mi, sets = _material(p, prim, materials, images, mat_of, image_of)
+        mesh = _mesh(p, prim, mi, sets)
+        if mesh is not None:
+            name = prim.GetParent().GetName() if prim.GetName() in ("Geometry", "mesh", "Mesh") else prim.GetName()
+            instances.append(Instance(mesh, root @ world, (-1, -1), name=str(name)))
+    if not instances:
+        raise NormalkitError(f"{p}: holds no meshes")
+    return Scene(instances=instances, materials=materials or [Material(name="default")], images=images, path=str(p))
+
+
+def _interpolated(p: Path, name: str, values: np.ndarray, indices: np.ndarray | None, interpolation: str,
+                  counts: np.ndarray, corners_points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A primvar as (values, one index per face corner)."""
+    n_corner = len(corners_points)
+    if interpolation in ("vertex", "varying"):
+        element = corners_points
+    elif interpolation == "faceVarying":
+        element = np.arange(n_corner)
+    elif interpolation == "uniform":
+        element = np.repeat(np.arange(len(counts)), counts)
+    elif interpolation == "constant":
+        element = np.zeros(n_corner, np.int64)
+    else:
+        return None
+    idx = element if indices is None else (indices[element] if len(indices) > element.max(initial=-1) else None)
+    if idx is None or (len(idx) and (idx.min() < 0 or idx.max() >= len(values))):
+        raise NormalkitError(f"{p}: {name}: its {interpolation} values do not cover the mesh's faces")
+    return values, idx.astype(np.int64)
+
+
+def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
+    from pxr import UsdGeom
+
+    from .fbx import _primitives
+
+    mesh = UsdGeom.Mesh(prim)
+    where = f"{prim.GetPath()}"
+    points = np.asarray(mesh.GetPointsAttr().Get() or [], np.float64).reshape(-1, 3)
+    counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get() or [], np.int64)
+    corners = np.asarray(mesh.GetFaceVertexIndicesAttr().Get() or [], np.int64)
+    if len(points) == 0 or len(counts) == 0:
+        return None
+    if counts.sum() != len(corners) or (counts < 0).any() or len(corners) > MAX_CORNERS:
+        raise NormalkitError(f"{p}: {where}: faceVertexCounts do not add up to faceVertexIndices")
+    if corners.min() < 0 or corners.max() >= len(points):
+        raise NormalkitError(f"{p}: {where}: faceVertexIndices point outside its points")
+    begin = np.cumsum(counts) - counts
+    if mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded:  # reverse each face's corners
+        order = np.concatenate([b + np.arange(c)[::-1] for b, c in zip(begin, counts, strict=True)])
+        corners = corners[order]
+    arrays: dict[str, np.ndarray] = {"u_pos_v": points.astype(np.float32), "u_pos_i": corners,
+                                     "u_faces": np.stack([begin, counts], -1),
+                                     "u_fmat": np.zeros(len(counts), np.int64)}
+    api = UsdGeom.PrimvarsAPI(prim)
+
+    def primvar(pv) -> tuple[np.ndarray, np.ndarray] | None:
+        values = pv.Get()
+        if values is None:
+            return None
+        values = np.asarray(values, np.float64)
+        values = values.reshape(len(values), -1)
+        indices = np.asarray(pv.GetIndices(), np.int64) if pv.IsIndexed() else None
+        return _interpolated(p, f"{where} {pv.GetName()}", values, indices, pv.GetInterpolation(), counts, corners)
+
+    normals = None
+    pv = api.GetPrimvar("normals")
+    if pv and pv.HasValue():
+        normals = primvar(pv)
+    elif mesh.GetNormalsAttr().HasValue():
+        values = np.asarray(mesh.GetNormalsAttr().Get(), np.float64).reshape(-1, 3)
+        normals = _interpolated(p, f"{where} normals", values, None, mesh.GetNormalsInterpolation(), counts, corners)
+    if normals is not None:
+        arrays["u_nrm_v"], arrays["u_nrm_i"] = normals[0].astype(np.float32), normals[1]
+    texcoords = [pv for pv in api.GetPrimvars() if pv.GetTypeName().role == "TextureCoordinate"
+                 or str(pv.GetTypeName()) in ("texCoord2f[]", "float2[]") and pv.GetPrimvarName() in ("st", "uv")]
+    texcoords.sort(key=lambda pv: (pv.GetPrimvarName() != (sets[0] if sets else "st"), pv.GetPrimvarName() != "st",
+                                   str(pv.GetPrimvarName())))
+    uv_sets: list[dict] = []
+    for pv in texcoords:
+        got = primvar(pv)
+        if got is None or got[0].shape[1] != 2:
+            continue
+        arrays[f"u_uv{len(uv_sets)}_v"], arrays[f"u_uv{len(uv_sets)}_i"] = got[0].astype(np.float32), got[1]
+        uv_sets.append({"name": str(pv.GetPrimvarName())})
+    info = {"name": where, "uv_sets": uv_sets}
+    tan = api.GetPrimvar("tangents")
+    if tan and tan.HasValue() and normals is not None and uv_sets:
+        got = primvar(tan)
+        if got is not None and got[0].shape[1] == 4:
+            t = got[0][got[1]][:, :3]
+            n = normals[0][normals[1]]
+            b = got[0][got[1]][:, 3:4] * np.cross(n, t)
+            ident = np.arange(len(corners))
+            arrays["u_tan0_v"], arrays["u_tan0_i"] = t.astype(np.float32), ident
+            arrays["u_bit0_v"], arrays["u_bit0_i"] = b.astype(np.float32), ident
+    meshes = _primitives(p, "u", info, arrays, [] if mi is None else [mi])
+    if not meshes:
+        return None
+    m = meshes[0][0]
+    return m.with_(material=mi, name=str(prim.GetPath()))
+
+
+def _material(p: Path, prim, materials: list, images: list, mat_of: dict, image_of: dict) -> tuple[int | None, list]:
+    """The bound UsdPreviewSurface as a Material (its index), and the UV set names its textures read."""
+    from pxr import UsdShade
+
+    bound = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()[0]
+    if not bound:
+        return None, []
+    key = str(bound.GetPath())
+    if key in mat_of:
+        return mat_of[key]
+    surface = bound.ComputeSurfaceSource()[0]
+    values: dict = {"base_color": (1.0, 1.0, 1.0, 1.0), "roughness": 0.5, "metallic": 0.0}
+    sets: list[str] = []
+    textures: dict[str, tuple[int, str] | None] = {}
+    if surface and surface.GetIdAttr().Get() == "UsdPreviewSurface":
+        for name in ("diffuseColor", "normal", "roughness", "metallic", "opacity"):
+            inp = surface.GetInput(name)
+            if not inp:
+                continue
+            src = inp.GetConnectedSource() if inp.HasConnectedSource() else None
+            if src:
+                shader = UsdShade.Shader(src[0].GetPrim())
+                if shader.GetIdAttr().Get() == "UsdUVTexture":
+                    textures[name] = _texture(p, shader, images, image_of)
+                    if textures[name] is not None:
+                        sets.append(textures[name][1])  # type: ignore[index]
+            elif inp.Get() is not None:
+                v = inp.Get()
+                if name == "diffuseColor":
+                    values["base_color"] = (float(v[0]), float(v[1]), float(v[2]), 1.0)
+                elif name in ("roughness", "metallic"):
+                    values[name] = float(np.clip(v, 0, 1))
+    base, normal = textures.get("diffuseColor"), textures.get("normal")
+    mat = Material(name=bound.GetPrim().GetName(), base_color=values["base_color"] if base is None else (1, 1, 1, 1),
+                   base_color_texture=None if base is None else TextureRef(base[0]),
+                   normal_texture=None if normal is None else TextureRef(normal[0]),
+                   roughness=values["roughness"], metallic=values["metallic"])
+    mat_of[key] = (len(materials), sets)
+    materials.append(mat)
+    return mat_of[key]
+
+
+def _texture(p: Path, shader, images: list, image_of: dict) -> tuple[int, str] | None:
+    """A UsdUVTexture's image (its bytes, from the package or the model's folder) and the UV set it reads."""
+    from pxr import UsdShade
+
+    f = shader.GetInput("file")
+    asset = f.Get() if f else None
+    if asset is None or not asset.path:
+        return None
+    varname = "st"
+    st = shader.GetInput("st")
+    if st and st.HasConnectedSource():
+        reader = UsdShade.Shader(st.GetConnectedSource()[0].GetPrim())
+        while reader and reader.GetIdAttr().Get() == "UsdTransform2d":  # three.js puts a transform between
+            inp = reader.GetInput("in")
+            if not (inp and inp.HasConnectedSource()):
+                break
+            reader = UsdShade.Shader(inp.GetConnectedSource()[0].GetPrim())
+        vn = reader.GetInput("varname") if reader else None
+        if vn and vn.Get():
+            varname = str(vn.Get())
+    resolved = asset.resolvedPath or ""
+    if resolved not in image_of:
+        data = _asset_bytes(p, asset.path, resolved)
+        if data is None:
+            return None
+        image_of[resolved] = len(images)
+        images.append(ImageData(data, "image/png" if data.startswith(b"\x89PNG") else "image/jpeg",
+                                os.path.basename(asset.path)))
+    return image_of[resolved], varname
+
+
+def _asset_bytes(p: Path, authored: str, resolved: str) -> bytes | None:
+    if "[" in resolved and resolved.endswith("]"):  # package[inner]: read from the .usdz (a zip archive)
+        import zipfile
+
+        package, inner = resolved[:-1].split("[", 1)
+        try:
+            with zipfile.ZipFile(package) as z:
+                return z.read(inner) if inner in z.namelist() else None
+        except (OSError, zipfile.BadZipFile, KeyError):
+            raise NormalkitError(f"{p}: texture {authored[:80]!r}: cannot be read from the package") from None
+    if not resolved:
+        return None
+    folder = p.resolve().parent
+    target = Path(resolved).resolve()
+    if folder not in target.parents:
+        raise NormalkitError(f"{p}: texture {authored[:80]!r}: outside the model's folder; refused")
+    return target.read_bytes() if target.is_file() else None
+
+
+# ---------------------------------------------------------------- writing
+def write_usd(path: str | os.PathLike, scene: Scene, *, overwrite: bool = False) -> Path:
+    """Write the scene's meshes as USD (.usda text, .usdc or .usd binary): Y-up, metres, one Xform and Mesh per
+    instance (points, triangles, normals and ``st`` per vertex, ``primvars:tangents`` float4 with w the
+    handedness, subdivision "none") and each material as a UsdPreviewSurface with its factors. Atomic."""
+    p = Path(path)
+    _pxr(p)
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
+
+    from ._atomic import atomic_path
+
+    with atomic_path(p, overwrite=overwrite) as tmp:
+        tmp.unlink()  # USD makes the file itself
+        stage = Usd.Stage.CreateNew(str(tmp))
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+        root = UsdGeom.Xform.Define(stage, "/Root")
+        stage.SetDefaultPrim(root.GetPrim())
+        mats = []
+        for i, material in enumerate(scene.materials):
+            mat = UsdShade.Material.Define(stage, f"/Root/Materials/material{i}")
+            shader = UsdShade.Shader.Define(stage, f"/Root/Materials/material{i}/surface")
+            shader.CreateIdAttr("UsdPreviewSurface")
+            shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*material.base_color[:3]))
+            shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(material.roughness))
+            shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(float(material.metallic))
+            mat.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+            mats.append(mat)
+        for k, inst in enumerate(scene.instances):
+            m = inst.mesh
+            name = "".join(c if c.isalnum() else "_" for c in (inst.name or m.name or f"mesh{k}"))[:60] or "mesh"
+            xf = UsdGeom.Xform.Define(stage, f"/Root/n{k}_{name}")
+            xf.AddTransformOp().Set(Gf.Matrix4d(np.asarray(inst.world, np.float64).T.tolist()))
+            mesh = UsdGeom.Mesh.Define(stage, f"/Root/n{k}_{name}/mesh")
+            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(m.positions, np.float32)))
+            mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(m.faces), 3, np.int32)))
+            mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.ascontiguousarray(m.faces.reshape(-1),
+                                                                                         np.int32)))
+            mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+            api = UsdGeom.PrimvarsAPI(mesh)
+            if m.normals is not None:
+                n = api.CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray, UsdGeom.Tokens.vertex)
+                n.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(m.normals, np.float32)))
+            for j, uv in enumerate(m.uvs):
+                st = np.stack([uv[:, 0], 1.0 - uv[:, 1]], -1).astype(np.float32)
+                pv = api.CreatePrimvar("st" if j == 0 else f"st{j}", Sdf.ValueTypeNames.TexCoord2fArray,
+                                       UsdGeom.Tokens.vertex)
+                pv.Set(Vt.Vec2fArray.FromNumpy(st))
+            if m.tangents is not None:
+                pv = api.CreatePrimvar("tangents", Sdf.ValueTypeNames.Float4Array, UsdGeom.Tokens.vertex)
+                pv.Set(Vt.Vec4fArray.FromNumpy(np.ascontiguousarray(m.tangents, np.float32)))
+            if m.material is not None and 0 <= m.material < len(mats):
+                UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mats[m.material])
+        stage.GetRootLayer().Save()
+    return p

@@ -1,0 +1,170 @@
+"""USD through usd-core (normalkit.io.usd): files three.js's USDZExporter wrote from the glTF assets
+(tests/tools/three_usdz.py made tests/assets/usd/), read against the glTF they came from; USD written by
+`normalkit tangents` read back; hand-written layers for axes, units, primvar interpolation and layers that
+leave the model's folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from normalkit.io import load_scene
+
+from .test_cli import run
+
+pytest.importorskip("pxr")
+ASSETS = Path(__file__).parent / "assets"
+USD = ASSETS / "usd"
+
+
+def world_mesh(scene):
+    assert len(scene.instances) == 1
+    inst = scene.instances[0]
+    return inst.mesh.transformed(inst.world)
+
+
+def angles(a, b):
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b)))
+
+
+def test_a_threejs_usdz_reads_as_the_gltf_it_came_from():
+    from normalkit.tangents import compute_tangents
+
+    scene = load_scene(USD / "NormalTangentMirrorTest.usdz")
+    usd = world_mesh(scene)
+    gltf = world_mesh(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"))
+    a, b = usd.faces.reshape(-1), gltf.faces.reshape(-1)
+    assert np.abs(usd.positions[a] - gltf.positions[b]).max() < 1e-5
+    assert np.abs(usd.uvs[0][a] - gltf.uvs[0][b]).max() < 1e-6  # st's v up, read as glTF's v down
+    assert angles(usd.normals[a], gltf.normals[b]).max() < 0.01
+    mat = scene.materials[usd.material]
+    assert mat.normal_texture is not None and mat.normal_texture.texcoord == 0 and mat.base_color_texture is not None
+    # no tangents in the file: MikkTSpace, the same as on the glTF's mesh
+    t_usd, _ = compute_tangents(usd)
+    t_gltf, _ = compute_tangents(gltf.with_(tangents=None))
+    ta, tb = t_usd.tangents[t_usd.faces.reshape(-1)], t_gltf.tangents[t_gltf.faces.reshape(-1)]
+    # the same algorithm on the same data, but for float rounding in the positions three.js wrote (5e-7)
+    assert np.median(angles(ta[:, :3], tb[:, :3])) < 1e-3 and angles(ta[:, :3], tb[:, :3]).max() < 0.05
+    assert np.array_equal(ta[:, 3], tb[:, 3])
+
+
+def test_tangents_writes_usd_that_reads_back(tmp_path):
+    from pxr import Usd, UsdGeom
+
+    gltf = world_mesh(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"))
+    for suffix in (".usda", ".usdc"):
+        out = tmp_path / f"t{suffix}"
+        code, text, err = run("tangents", str(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"), "-o", str(out))
+        assert code == 0, err
+        stage = Usd.Stage.Open(str(out))
+        assert UsdGeom.GetStageUpAxis(stage) == "Y" and UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+        mesh = next(UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+        assert mesh.GetSubdivisionSchemeAttr().Get() == "none"
+        assert UsdGeom.PrimvarsAPI(mesh).GetPrimvar("tangents").GetTypeName() == "float4[]"
+        back = world_mesh(load_scene(out))
+        a, b = back.faces.reshape(-1), gltf.faces.reshape(-1)
+        assert np.abs(back.positions[a] - gltf.positions[b]).max() < 1e-5
+        assert np.abs(back.uvs[0][a] - gltf.uvs[0][b]).max() < 1e-6
+        assert back.tangents is not None and np.array_equal(back.tangents[a, 3], gltf.tangents[b, 3])
+        assert angles(back.tangents[a, :3], gltf.tangents[b, :3]).max() < 0.05  # MikkTSpace vs the file's: 0.03
+    code, _, err = run("tangents", str(USD / "rock_low.usdz"), "-o", str(tmp_path / "t.usdz"))
+    assert code == 2 and "-o" in err
+
+
+QUAD = """#usda 1.0
+(
+    upAxis = "{up}"
+    metersPerUnit = {mpu}
+)
+def Mesh "quad"
+{{
+    int[] faceVertexCounts = [4]
+    int[] faceVertexIndices = [0, 1, 2, 3]
+    point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+    uniform token orientation = "{orientation}"
+    uniform token subdivisionScheme = "none"
+    texCoord2f[] primvars:st = [(0, 0), (1, 1), (0, 0.25)] (interpolation = "faceVarying")
+    int[] primvars:st:indices = [0, 0, 1, 2]
+}}
+"""
+
+
+def test_hand_written_usd_axes_units_interpolation_and_orientation(tmp_path):
+    p = tmp_path / "quad.usda"
+    p.write_text(QUAD.format(up="Y", mpu=0.01, orientation="rightHanded"))
+    m = world_mesh(load_scene(p))
+    assert len(m.faces) == 2 and np.allclose(m.positions.max(axis=0), [0.01, 0.01, 0])  # centimetres
+    assert np.allclose(np.sort(m.uvs[0][:, 1]), [0.0, 0.75, 1.0, 1.0])  # faceVarying, indexed, v = 1 - v
+    n = np.cross(*(m.positions[m.faces[0, 1:]] - m.positions[m.faces[0, 0]]))
+    assert n[2] > 0  # counter-clockwise seen from +Z
+    left = tmp_path / "left.usda"
+    left.write_text(QUAD.format(up="Y", mpu=1, orientation="leftHanded"))
+    ml = world_mesh(load_scene(left))
+    assert np.cross(*(ml.positions[ml.faces[0, 1:]] - ml.positions[ml.faces[0, 0]]))[2] < 0  # wound the other way
+    z = tmp_path / "zup.usda"
+    z.write_text(QUAD.format(up="Z", mpu=1, orientation="rightHanded"))
+    mz = world_mesh(load_scene(z))
+    assert np.allclose(mz.positions[:, 1], 0, atol=1e-6)  # the file's ground plane (z = 0) is glTF's y = 0
+    nz = np.cross(*(mz.positions[mz.faces[0, 1:]] - mz.positions[mz.faces[0, 0]]))
+    assert nz[1] > 0  # the quad faced the file's up (+Z): it faces +Y
+
+
+def test_layers_and_textures_outside_the_folder_are_refused(tmp_path):
+    inner = tmp_path / "model"
+    inner.mkdir()
+    (tmp_path / "secret.usda").write_text(QUAD.format(up="Y", mpu=1, orientation="rightHanded"))
+    p = inner / "scene.usda"
+    p.write_text('#usda 1.0\n(\n    subLayers = [@../secret.usda@]\n)\n')
+    code, _, err = run("info", str(p))
+    assert code == 2 and "outside the model's folder" in err and len(err.strip().splitlines()) == 1
+    q = inner / "ref.usda"
+    q.write_text('#usda 1.0\ndef "x" (references = @../secret.usda@) {}\n')
+    code, _, err = run("info", str(q))
+    assert code == 2 and "outside" in err
+
+
+def test_the_usdz_renders_as_its_gltf_and_bakes_as_its_gltf_pair(renderer, tmp_path):
+    from normalkit.ops.rendering import load_render_scene
+    from normalkit.render import Camera, RenderSettings
+
+    settings = RenderSettings(size=(240, 160), camera=Camera(eye=(0.0, 0.2, 3.0)), shading="phong", samples=1)
+    a = renderer.render(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"), settings).pixels
+    notes: list[str] = []
+    scene, _ = load_render_scene(str(USD / "NormalTangentMirrorTest.usdz"), notes=notes)  # as `render` makes it
+    b = renderer.render(scene, settings).pixels
+    assert any("MikkTSpace" in n for n in notes)  # three.js writes no tangents: computed, and said
+    both = (a[..., 3] > 0) & (b[..., 3] > 0)
+    diff = np.abs(a[..., :3].astype(int) - b[..., :3].astype(int))[both]
+    assert both.mean() > 0.3 and diff.mean() < 1.0 and np.percentile(diff, 99) <= 2, (diff.mean(), diff.max())
+
+    pytest.importorskip("embreex")
+    from normalkit.bake.examples import bumpy_sphere_pair
+    from normalkit.io import read_image, write_gltf
+    from normalkit.scene import Instance, Scene
+    from normalkit.tangents import compute_tangents
+
+    high, low = bumpy_sphere_pair(subdivisions=4)  # what three.js read to write the USDZ pair
+    low, _ = compute_tangents(low)
+    write_gltf(tmp_path / "h.glb", Scene(instances=[Instance(high, np.eye(4))]))
+    write_gltf(tmp_path / "l.glb", Scene(instances=[Instance(low, np.eye(4))]))
+    common = ["--size", "128", "--extrusion", "0.1", "--max-distance", "0.2"]
+    assert run("bake", "--high", str(tmp_path / "h.glb"), "--low", str(tmp_path / "l.glb"), "-o",
+               str(tmp_path / "g.png"), *common)[0] == 0
+    code, _, err = run("bake", "--high", str(USD / "rock_high.usdz"), "--low", str(USD / "rock_low.usdz"), "-o",
+                       str(tmp_path / "u.png"), *common)
+    assert code == 0, err
+    g, u = read_image(tmp_path / "g.png").pixels.astype(int), read_image(tmp_path / "u.png").pixels.astype(int)
+    assert np.abs(g - u).max() <= 1 and (g != u).mean() < 0.05
+
+
+def test_broken_usd_files_are_refused_with_one_line(tmp_path):
+    whole = (USD / "rock_low.usdz").read_bytes()
+    cases = {"truncated.usdz": whole[: len(whole) // 2], "garbage.usdc": b"PXR-USDC" + bytes(100), "empty.usda": b"",
+             "text.usda": b"#usda 1.0\ndef Mesh \"m\" { int[] faceVertexCounts = [3]\n"}
+    for name, data in cases.items():
+        p = tmp_path / name
+        p.write_bytes(data)
+        code, _, err = run("info", str(p))
+        assert code == 2 and name in err and len(err.strip().splitlines()) == 1, (name, err)
