@@ -186,3 +186,44 @@ def test_broken_fbx_files_are_refused_with_one_line(tmp_path):
         code, _, err = run("tangents", str(p), "-o", str(out))
         assert code == 2 and name in err and len(err.strip().splitlines()) == 1, (name, err)
         assert not out.exists()
+
+
+def test_info_says_which_convention_the_models_normal_map_looks(tmp_path):
+    """FBX does not record the green convention: info says what the referenced map looks like (the detector of
+    normalkit check), here the Khronos asset's OpenGL map, and DirectX for the same map with green flipped."""
+    import json
+
+    code, text, err = run("info", str(FBX / "NormalTangentMirrorTest.fbx"), "--json")
+    assert code == 0, err
+    assert json.loads(text)["materials"][0]["normal_map"]["convention"]["looks"] == "opengl"
+    from normalkit.io import decode_image_bytes, write_gltf
+
+    scene = load_scene(FBX / "NormalTangentMirrorTest.fbx")
+    im = scene.images[scene.materials[0].normal_texture.image]
+    px = decode_image_bytes(im.data)[..., :3].copy()
+    px[..., 1] = 255 - px[..., 1]
+    im.pixels, im.data = px, b""
+    write_gltf(tmp_path / "dx.glb", scene)
+    code, text, err = run("info", str(tmp_path / "dx.glb"), "--json")
+    assert code == 0, err
+    assert json.loads(text)["materials"][0]["normal_map"]["convention"]["looks"] == "directx"
+
+
+def test_the_studio_takes_an_fbx_model(tmp_path):
+    pytest.importorskip("fastapi")
+    from fastapi.testclient import TestClient
+
+    from normalkit.web.app import create_app
+    from normalkit.web.session import Session
+
+    session = Session(builtins=False)
+    with TestClient(create_app(session, host="127.0.0.1", port=8765), base_url="http://127.0.0.1:8765",
+                    headers={"X-Normalkit-Token": session.token}) as c:
+        for path in (FBX / "NormalTangentMirrorTest.fbx", ASSETS / "usd" / "NormalTangentMirrorTest.usdz"):
+            r = c.post("/api/mesh", params={"name": path.name}, content=path.read_bytes())
+            assert r.status_code == 200, r.text
+            got = r.json()
+            assert got["triangles"] == 5240 and got["tangents"] == ("file" if path.suffix == ".fbx" else "mikktspace")
+        r = c.post("/api/mesh", params={"name": "broken.fbx"}, content=b"Kaydara FBX Binary  \x00" + bytes(64))
+        assert r.status_code == 400 and "broken.fbx" in r.json()["error"] and "/tmp" not in r.json()["error"]
+    session.close()

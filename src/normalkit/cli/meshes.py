@@ -54,7 +54,9 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
         if mt["alpha_mode"] != "OPAQUE":
             extras.append(f"alpha {mt['alpha_mode']}")
         print(f"  material {i} {mt['name']!r}: " + ("no normal map" if nm is None else
-              f"normal map image {nm['image']} scale {nm['scale']} uv set {nm['texcoord']}") +
+              f"normal map image {nm['image']} scale {nm['scale']} uv set {nm['texcoord']}" +
+              (f" (looks {nm['convention']['looks']}, confidence {nm['convention']['confidence']:.2f})"
+               if nm.get("convention") else "")) +
               (", double-sided" if mt["double_sided"] else "") + ", " + ", ".join(extras), file=out)
     for lt in lights:
         print(f"  light {lt['name']!r}: {lt['type']}, intensity {lt['intensity']:g}", file=out)

@@ -155,6 +155,7 @@ def info(input: PathLike, options: InfoOptions = InfoOptions()) -> Result:  # no
     mats = [{"name": mt.name, "double_sided": mt.double_sided,
              "normal_map": None if mt.normal_texture is None else {
                  "image": mt.normal_texture.image, "scale": mt.normal_texture.scale,
+                 "convention": _convention_of(scene, mt.normal_texture.image),
                  "texcoord": mt.normal_texture.texcoord, "uv_scale": list(mt.normal_texture.uv_scale),
                  "uv_offset": list(mt.normal_texture.offset), "uv_rotation": mt.normal_texture.rotation},
              "base_color_texture": None if mt.base_color_texture is None else mt.base_color_texture.image,
@@ -176,6 +177,32 @@ def info(input: PathLike, options: InfoOptions = InfoOptions()) -> Result:  # no
               "lights": lights, "unsupported_extensions": unsupported,
               "bounding_box": {"min": lo.tolist(), "max": hi.tolist()}}
     return Result(report=report, data=scene)
+
+
+def _convention_of(scene: Any, index: int) -> dict | None:
+    """The green convention the model's normal map looks like (normalkit.maps.detect_convention), as ``check``
+    says it: what a file format that does not record it (FBX, OBJ, USD) leaves to be found out."""
+    import numpy as np
+
+    from ..codec import decode
+    from ..io import decode_image_bytes
+    from ..maps import detect_convention
+
+    if not 0 <= index < len(scene.images):
+        return None
+    im = scene.images[index]
+    try:
+        pixels = np.asarray(im.pixels) if im.pixels is not None else decode_image_bytes(im.data)
+    except NormalkitError:
+        return None
+    if pixels.ndim != 3 or pixels.shape[2] < 3:
+        return None
+    if pixels.dtype.kind == "f":  # a map made in memory: texels (n + 1) / 2
+        normals = pixels[..., :3].astype(np.float32) * 2 - 1
+    else:
+        normals = decode(pixels[..., :3], normalize=False)
+    guess, confidence = detect_convention(normals)
+    return {"looks": guess, "confidence": round(float(confidence), 3)}
 
 
 def _image_of(ref: Any) -> int | None:
