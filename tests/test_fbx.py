@@ -9,21 +9,11 @@ import pytest
 
 from normalkit.io import load_scene
 
+from .model_helpers import ASSETS, angles, assert_bakes_as_the_gltf_pair, assert_renders_as_the_gltf, world_mesh
 from .test_cli import run
 
 pytest.importorskip("ufbx")
-ASSETS = __import__("pathlib").Path(__file__).parent / "assets"
 FBX = ASSETS / "fbx"
-
-
-def world_mesh(scene):
-    assert len(scene.instances) == 1
-    inst = scene.instances[0]
-    return inst.mesh.transformed(inst.world)
-
-
-def angles(a, b):
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b)))
 
 
 def test_a_blender_fbx_reads_as_blender_held_it_and_as_the_gltf_it_came_from():
@@ -63,35 +53,12 @@ def test_info_and_tangents_read_fbx(tmp_path):
 
 
 def test_the_fbx_renders_as_its_gltf(renderer):
-    from normalkit.render import Camera, RenderSettings
-
-    settings = RenderSettings(size=(240, 160), camera=Camera(eye=(0.0, 0.2, 3.0)), shading="phong", samples=1)
-    a = renderer.render(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"), settings).pixels
-    b = renderer.render(load_scene(FBX / "NormalTangentMirrorTest.fbx"), settings).pixels
-    both = (a[..., 3] > 0) & (b[..., 3] > 0)
-    diff = np.abs(a[..., :3].astype(int) - b[..., :3].astype(int))[both]
-    assert both.mean() > 0.3 and diff.mean() < 1.0 and np.percentile(diff, 99) <= 2, (diff.mean(), diff.max())
+    assert_renders_as_the_gltf(renderer, FBX / "NormalTangentMirrorTest.fbx")
 
 
 def test_a_bake_from_an_fbx_pair_is_the_bake_from_its_gltf_pair(tmp_path):
     pytest.importorskip("embreex")
-    from normalkit.bake.examples import bumpy_sphere_pair
-    from normalkit.io import read_image, write_gltf
-    from normalkit.scene import Instance, Scene
-    from normalkit.tangents import compute_tangents
-
-    high, low = bumpy_sphere_pair(subdivisions=4)  # what Blender read to write the FBX pair
-    low, _ = compute_tangents(low)
-    write_gltf(tmp_path / "h.glb", Scene(instances=[Instance(high, np.eye(4))]))
-    write_gltf(tmp_path / "l.glb", Scene(instances=[Instance(low, np.eye(4))]))
-    common = ["--size", "128", "--extrusion", "0.1", "--max-distance", "0.2"]
-    assert run("bake", "--high", str(tmp_path / "h.glb"), "--low", str(tmp_path / "l.glb"), "-o",
-               str(tmp_path / "g.png"), *common)[0] == 0
-    code, _, err = run("bake", "--high", str(FBX / "rock_high.fbx"), "--low", str(FBX / "rock_low.fbx"), "-o",
-                       str(tmp_path / "f.png"), *common)
-    assert code == 0, err
-    g, f = read_image(tmp_path / "g.png").pixels.astype(int), read_image(tmp_path / "f.png").pixels.astype(int)
-    assert np.abs(g - f).max() <= 1 and (g != f).mean() < 0.05
+    assert_bakes_as_the_gltf_pair(tmp_path, FBX / "rock_high.fbx", FBX / "rock_low.fbx")
 
 
 ASCII = """; FBX 7.4.0 project file

@@ -4,6 +4,7 @@ and the page in Debian's Chromium through Playwright (controls, uploads, reload,
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import threading
@@ -205,20 +206,28 @@ def server(tmp_path_factory):
     if CHROMIUM is None:
         pytest.skip("chromium is not installed (make sysdeps installs Debian's chromium)")
     pytest.importorskip("playwright")
-    from normalkit.web.app import make_server
-
     folder = tmp_path_factory.mktemp("studio")
     img = write_image(folder / "photo.png", np.round(periodic_height(128, seed=2) * 255).astype(np.uint8))
-    session = Session([str(img)])
-    srv, sock, port = make_server(session, host="127.0.0.1", port=0)  # the command's server, as it is configured
+    with serving(Session([str(img)])) as url_session:
+        yield url_session
+
+
+@contextlib.contextmanager
+def serving(session):
+    """The command's server (make_server, as it is configured) for a session, on a free port of 127.0.0.1."""
+    from normalkit.web.app import make_server
+
+    srv, sock, port = make_server(session, host="127.0.0.1", port=0)
     t = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
     t.start()
     while not srv.started:
         time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}", session
-    srv.should_exit = True
-    t.join(timeout=10)
-    session.close()
+    try:
+        yield f"http://127.0.0.1:{port}", session
+    finally:
+        srv.should_exit = True
+        t.join(timeout=10)
+        session.close()
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,6 @@ the 3D view (the routes through FastAPI's test client, the page in Chromium)."""
 from __future__ import annotations
 
 import json
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -99,23 +97,13 @@ def test_cli_refuses_what_is_not_a_bake_report_before_serving(tmp_path, baked):
 # ---------------------------------------------------------------- in the browser
 @pytest.fixture(scope="module")
 def server(baked):
-    from .test_studio import CHROMIUM
+    from .test_studio import CHROMIUM, serving
 
     if CHROMIUM is None:
         pytest.skip("chromium is not installed (make sysdeps installs Debian's chromium)")
     pytest.importorskip("playwright")
-    from normalkit.web.app import make_server
-
-    session = Session(bake=str(baked / "bake.json"))
-    srv, sock, port = make_server(session, host="127.0.0.1", port=0)
-    t = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
-    t.start()
-    while not srv.started:
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}", session
-    srv.should_exit = True
-    t.join(timeout=10)
-    session.close()
+    with serving(Session(bake=str(baked / "bake.json"))) as url_session:
+        yield url_session
 
 
 def test_the_page_shows_the_baked_maps_and_the_low_poly_with_its_normal_map(server, baked):

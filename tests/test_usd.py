@@ -5,28 +5,16 @@ leave the model's folder."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from normalkit.io import load_scene
 
+from .model_helpers import ASSETS, angles, assert_bakes_as_the_gltf_pair, assert_renders_as_the_gltf, world_mesh
 from .test_cli import run
 
 pytest.importorskip("pxr")
-ASSETS = Path(__file__).parent / "assets"
 USD = ASSETS / "usd"
-
-
-def world_mesh(scene):
-    assert len(scene.instances) == 1
-    inst = scene.instances[0]
-    return inst.mesh.transformed(inst.world)
-
-
-def angles(a, b):
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b)))
 
 
 def test_a_threejs_usdz_reads_as_the_gltf_it_came_from():
@@ -125,38 +113,13 @@ def test_layers_and_textures_outside_the_folder_are_refused(tmp_path):
     assert code == 2 and "outside" in err
 
 
-def test_the_usdz_renders_as_its_gltf_and_bakes_as_its_gltf_pair(renderer, tmp_path):
-    from normalkit.ops.rendering import load_render_scene
-    from normalkit.render import Camera, RenderSettings
+def test_the_usdz_renders_as_its_gltf(renderer):
+    assert_renders_as_the_gltf(renderer, USD / "NormalTangentMirrorTest.usdz")  # three.js wrote no tangents
 
-    settings = RenderSettings(size=(240, 160), camera=Camera(eye=(0.0, 0.2, 3.0)), shading="phong", samples=1)
-    a = renderer.render(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"), settings).pixels
-    notes: list[str] = []
-    scene, _ = load_render_scene(str(USD / "NormalTangentMirrorTest.usdz"), notes=notes)  # as `render` makes it
-    b = renderer.render(scene, settings).pixels
-    assert any("MikkTSpace" in n for n in notes)  # three.js writes no tangents: computed, and said
-    both = (a[..., 3] > 0) & (b[..., 3] > 0)
-    diff = np.abs(a[..., :3].astype(int) - b[..., :3].astype(int))[both]
-    assert both.mean() > 0.3 and diff.mean() < 1.0 and np.percentile(diff, 99) <= 2, (diff.mean(), diff.max())
 
+def test_a_bake_from_a_usdz_pair_is_the_bake_from_its_gltf_pair(tmp_path):
     pytest.importorskip("embreex")
-    from normalkit.bake.examples import bumpy_sphere_pair
-    from normalkit.io import read_image, write_gltf
-    from normalkit.scene import Instance, Scene
-    from normalkit.tangents import compute_tangents
-
-    high, low = bumpy_sphere_pair(subdivisions=4)  # what three.js read to write the USDZ pair
-    low, _ = compute_tangents(low)
-    write_gltf(tmp_path / "h.glb", Scene(instances=[Instance(high, np.eye(4))]))
-    write_gltf(tmp_path / "l.glb", Scene(instances=[Instance(low, np.eye(4))]))
-    common = ["--size", "128", "--extrusion", "0.1", "--max-distance", "0.2"]
-    assert run("bake", "--high", str(tmp_path / "h.glb"), "--low", str(tmp_path / "l.glb"), "-o",
-               str(tmp_path / "g.png"), *common)[0] == 0
-    code, _, err = run("bake", "--high", str(USD / "rock_high.usdz"), "--low", str(USD / "rock_low.usdz"), "-o",
-                       str(tmp_path / "u.png"), *common)
-    assert code == 0, err
-    g, u = read_image(tmp_path / "g.png").pixels.astype(int), read_image(tmp_path / "u.png").pixels.astype(int)
-    assert np.abs(g - u).max() <= 1 and (g != u).mean() < 0.05
+    assert_bakes_as_the_gltf_pair(tmp_path, USD / "rock_high.usdz", USD / "rock_low.usdz")
 
 
 def test_broken_usd_files_are_refused_with_one_line(tmp_path):
