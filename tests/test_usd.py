@@ -43,7 +43,7 @@ def test_tangents_writes_usd_that_reads_back(tmp_path):
 
     gltf = world_mesh(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"))
     for suffix in (".usda", ".usdc"):
-        out = tmp_path / f"t{suffix}"
+        out = tmp_path / f"t_{suffix[1:]}{suffix}"
         code, text, err = run("tangents", str(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"), "-o", str(out))
         assert code == 0, err
         stage = Usd.Stage.Open(str(out))
@@ -57,8 +57,8 @@ def test_tangents_writes_usd_that_reads_back(tmp_path):
         assert np.abs(back.uvs[0][a] - gltf.uvs[0][b]).max() < 1e-6
         assert back.tangents is not None and np.array_equal(back.tangents[a, 3], gltf.tangents[b, 3])
         assert angles(back.tangents[a, :3], gltf.tangents[b, :3]).max() < 0.05  # MikkTSpace vs the file's: 0.03
-    code, _, err = run("tangents", str(USD / "rock_low.usdz"), "-o", str(tmp_path / "t.usdz"))
-    assert code == 2 and "-o" in err
+    code, _, err = run("tangents", str(USD / "rock_low.usdz"), "-o", str(tmp_path / "t.fbx"))
+    assert code == 2 and "-o" in err and not (tmp_path / "t.fbx").exists()  # FBX is read, not written
 
 
 QUAD = """#usda 1.0
@@ -131,3 +131,18 @@ def test_broken_usd_files_are_refused_with_one_line(tmp_path):
         p.write_bytes(data)
         code, _, err = run("info", str(p))
         assert code == 2 and name in err and len(err.strip().splitlines()) == 1, (name, err)
+
+
+def test_usd_written_with_its_textures_renders_as_the_gltf(renderer, tmp_path):
+    """`tangents -o x.usdz` packs the textures (UsdUtils); `-o x.usda` writes them beside it in x_textures/:
+    both read back with the normal map and render as the glTF they came from."""
+    src = ASSETS / "gltf" / "NormalTangentMirrorTest.glb"
+    for name in ("t.usdz", "t.usda"):
+        out = tmp_path / name
+        code, _, err = run("tangents", str(src), "-o", str(out))
+        assert code == 0, err
+        assert_renders_as_the_gltf(renderer, out)
+    assert sorted(p.name for p in (tmp_path / "t_textures").iterdir()) == ["image1.png", "image2.png"]
+    assert not list(tmp_path.glob(".t.*"))  # no temporary left
+    code, _, err = run("tangents", str(src), "-o", str(tmp_path / "t.usda"))
+    assert code == 2 and "exists" in err

@@ -87,9 +87,11 @@ def add_parsers(sub) -> None:
     t = sub.add_parser("tangents", help=OPERATIONS["tangents"].help,
                        epilog="examples:\n  normalkit tangents model.glb -o model_t.glb\n"
                               "  normalkit tangents scan.obj -o scan.gltf --method lengyel --json")
-    t.add_argument("meshes", nargs="+", metavar="MESH", help=".gltf, .glb, .obj or .ply file(s) or glob pattern(s)")
+    t.add_argument("meshes", nargs="+", metavar="MESH",
+                   help=".gltf, .glb, .fbx, .usd(a/c/z), .obj or .ply file(s) or glob pattern(s)")
     t.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help=".glb or .gltf; a folder (made if missing) when it ends with / or for several inputs")
+                   help=".glb or .gltf, or USD (.usda/.usdc/.usdz); a folder (made if missing) when it ends with / "
+                        "or for several inputs")
     t.add_argument("--ext", default=".glb", help="output suffix in batch mode")
     add_options(t, OPERATIONS["tangents"].options)
     t.add_argument("--json", action="store_true", help="print one JSON object")
@@ -98,7 +100,7 @@ def add_parsers(sub) -> None:
     t.set_defaults(func=cmd_tangents)
 
     i = sub.add_parser("info", help=OPERATIONS["info"].help, epilog="example:\n  normalkit info model.glb --json")
-    i.add_argument("mesh", metavar="MESH", help=".gltf, .glb, .obj or .ply")
+    i.add_argument("mesh", metavar="MESH", help=".gltf, .glb, .fbx, .usd(a/c/z), .obj or .ply")
     i.add_argument("--json", action="store_true", help="print one JSON object")
     i.set_defaults(func=cmd_info)
 

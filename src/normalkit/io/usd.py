@@ -242,9 +242,15 @@ def _material(p: Path, prim, materials: list, images: list, mat_of: dict, image_
                 elif name in ("roughness", "metallic"):
                     values[name] = float(np.clip(v, 0, 1))
     base, normal = textures.get("diffuseColor"), textures.get("normal")
+    normal_scale = 1.0
+    if normal is not None:  # a UsdUVTexture's scale (2k, 2k, 2, 1): glTF's normal scale k on x and y
+        shader = UsdShade.Shader(surface.GetInput("normal").GetConnectedSource()[0].GetPrim())
+        sc = shader.GetInput("scale").Get() if shader.GetInput("scale") else None
+        if sc is not None and float(sc[2]) != 0:
+            normal_scale = float(sc[0]) / float(sc[2])
     mat = Material(name=bound.GetPrim().GetName(), base_color=values["base_color"] if base is None else (1, 1, 1, 1),
                    base_color_texture=None if base is None else TextureRef(base[0]),
-                   normal_texture=None if normal is None else TextureRef(normal[0]),
+                   normal_texture=None if normal is None else TextureRef(normal[0], scale=normal_scale),
                    roughness=values["roughness"], metallic=values["metallic"])
     mat_of[key] = (len(materials), sets)
     materials.append(mat)
@@ -303,56 +309,132 @@ def _asset_bytes(p: Path, authored: str, resolved: str) -> bytes | None:
 
 # ---------------------------------------------------------------- writing
 def write_usd(path: str | os.PathLike, scene: Scene, *, overwrite: bool = False) -> Path:
-    """Write the scene's meshes as USD (.usda text, .usdc or .usd binary): Y-up, metres, one Xform and Mesh per
-    instance (points, triangles, normals and ``st`` per vertex, ``primvars:tangents`` float4 with w the
-    handedness, subdivision "none") and each material as a UsdPreviewSurface with its factors. Atomic."""
+    """Write the scene as USD: .usda (text) or .usdc/.usd (binary) with its textures in ``<stem>_textures/``
+    beside it, or .usdz (one package, made by UsdUtils). Y-up, metres, one Xform and Mesh per instance
+    (triangles; normals and ``st`` per vertex; ``primvars:tangents`` float4, w the handedness; subdivision
+    "none"), each material a UsdPreviewSurface with its factors and its base colour and normal textures (the
+    normal one with scale 2 and bias -1, times glTF's normal scale in x and y). Nothing is left half-written."""
+    import shutil
+    import tempfile
+
+    from ._atomic import check_writable
+
     p = Path(path)
     _pxr(p)
+    suffix = p.suffix.lower()
+    final = check_writable(p, overwrite=overwrite)
+    textures_dir = final.parent / f"{final.stem}_textures"
+    with tempfile.TemporaryDirectory(prefix=f".{final.stem}.", dir=final.parent) as tmp:
+        work = Path(tmp)
+        layer = work / (final.stem + (".usdc" if suffix == ".usdz" else suffix))
+        files = _write_textures(scene, work / textures_dir.name)
+        _write_stage(layer, scene, {i: f"./{textures_dir.name}/{name}" for i, name in files.items()})
+        if suffix == ".usdz":
+            from pxr import UsdUtils
+
+            package = work / "package.usdz"
+            if not UsdUtils.CreateNewUsdzPackage(str(layer), str(package)):
+                raise NormalkitError(f"{final}: USD could not make the .usdz package")
+            os.replace(package, final)
+        else:
+            if files:
+                if textures_dir.exists():
+                    if not overwrite:
+                        raise NormalkitError(f"{textures_dir}: exists (overwrite=True replaces it)",
+                                             file=str(textures_dir))
+                    shutil.rmtree(textures_dir)
+                os.replace(work / textures_dir.name, textures_dir)
+            os.replace(layer, final)
+    return final
+
+
+def _write_textures(scene: Scene, folder: Path) -> dict[int, str]:
+    """The images the materials use, as files (their own bytes, or PNG of in-memory pixels): index -> name."""
+    used = sorted({ref.image for m in scene.materials for ref in (m.base_color_texture, m.normal_texture)
+                   if ref is not None and 0 <= ref.image < len(scene.images)})
+    names: dict[int, str] = {}
+    for i in used:
+        im = scene.images[i]
+        if im.data:
+            data, ext = im.data, ".jpg" if im.data.startswith(b"\xff\xd8") else ".png"
+        else:
+            from .png import encode_png
+
+            px = np.asarray(im.pixels)
+            if px.dtype.kind == "f":
+                px = np.round(np.clip(px, 0, 1) * 255).astype(np.uint8)
+            data, ext = encode_png(px), ".png"
+        folder.mkdir(exist_ok=True)
+        names[i] = f"image{i}{ext}"
+        (folder / names[i]).write_bytes(data)
+    return names
+
+
+def _write_stage(layer: Path, scene: Scene, texture_paths: dict[int, str]) -> None:
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
-    from ._atomic import atomic_path
-
-    with atomic_path(p, overwrite=overwrite) as tmp:
-        tmp.unlink()  # USD makes the file itself
-        stage = Usd.Stage.CreateNew(str(tmp))
-        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-        UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-        root = UsdGeom.Xform.Define(stage, "/Root")
-        stage.SetDefaultPrim(root.GetPrim())
-        mats = []
-        for i, material in enumerate(scene.materials):
-            mat = UsdShade.Material.Define(stage, f"/Root/Materials/material{i}")
-            shader = UsdShade.Shader.Define(stage, f"/Root/Materials/material{i}/surface")
-            shader.CreateIdAttr("UsdPreviewSurface")
-            shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*material.base_color[:3]))
-            shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(material.roughness))
-            shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(float(material.metallic))
-            mat.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
-            mats.append(mat)
-        for k, inst in enumerate(scene.instances):
-            m = inst.mesh
-            name = "".join(c if c.isalnum() else "_" for c in (inst.name or m.name or f"mesh{k}"))[:60] or "mesh"
-            xf = UsdGeom.Xform.Define(stage, f"/Root/n{k}_{name}")
-            xf.AddTransformOp().Set(Gf.Matrix4d(np.asarray(inst.world, np.float64).T.tolist()))
-            mesh = UsdGeom.Mesh.Define(stage, f"/Root/n{k}_{name}/mesh")
-            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(m.positions, np.float32)))
-            mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(m.faces), 3, np.int32)))
-            mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.ascontiguousarray(m.faces.reshape(-1),
-                                                                                         np.int32)))
-            mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-            api = UsdGeom.PrimvarsAPI(mesh)
-            if m.normals is not None:
-                n = api.CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray, UsdGeom.Tokens.vertex)
-                n.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(m.normals, np.float32)))
-            for j, uv in enumerate(m.uvs):
-                st = np.stack([uv[:, 0], 1.0 - uv[:, 1]], -1).astype(np.float32)
-                pv = api.CreatePrimvar("st" if j == 0 else f"st{j}", Sdf.ValueTypeNames.TexCoord2fArray,
-                                       UsdGeom.Tokens.vertex)
-                pv.Set(Vt.Vec2fArray.FromNumpy(st))
-            if m.tangents is not None:
-                pv = api.CreatePrimvar("tangents", Sdf.ValueTypeNames.Float4Array, UsdGeom.Tokens.vertex)
-                pv.Set(Vt.Vec4fArray.FromNumpy(np.ascontiguousarray(m.tangents, np.float32)))
-            if m.material is not None and 0 <= m.material < len(mats):
-                UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mats[m.material])
-        stage.GetRootLayer().Save()
-    return p
+    stage = Usd.Stage.CreateNew(str(layer))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    root = UsdGeom.Xform.Define(stage, "/Root")
+    stage.SetDefaultPrim(root.GetPrim())
+    mats = []
+    for i, material in enumerate(scene.materials):
+        where = f"/Root/Materials/material{i}"
+        mat = UsdShade.Material.Define(stage, where)
+        shader = UsdShade.Shader.Define(stage, f"{where}/surface")
+        shader.CreateIdAttr("UsdPreviewSurface")
+        shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*material.base_color[:3]))
+        shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(material.roughness))
+        shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(float(material.metallic))
+        for slot, ref in (("diffuseColor", material.base_color_texture), ("normal", material.normal_texture)):
+            if ref is None or ref.image not in texture_paths:
+                continue
+            reader = UsdShade.Shader.Define(stage, f"{where}/{slot}_st")
+            reader.CreateIdAttr("UsdPrimvarReader_float2")
+            reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st" if ref.texcoord == 0 else
+                                                                         f"st{ref.texcoord}")
+            tex = UsdShade.Shader.Define(stage, f"{where}/{slot}_texture")
+            tex.CreateIdAttr("UsdUVTexture")
+            tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(texture_paths[ref.image]))
+            tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+            tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
+            tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
+            if slot == "normal":  # rgb * 2 - 1, glTF's normal scale on x and y
+                k = float(ref.scale)
+                tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("raw")
+                tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(2 * k, 2 * k, 2, 1))
+                tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(-k, -k, -1, 0))
+                out = tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+                shader.CreateInput("normal", Sdf.ValueTypeNames.Normal3f).ConnectToSource(out)
+            else:
+                tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("sRGB")
+                out = tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+                shader.GetInput("diffuseColor").ConnectToSource(out)
+        mat.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+        mats.append(mat)
+    for k, inst in enumerate(scene.instances):
+        m = inst.mesh
+        name = "".join(c if c.isalnum() else "_" for c in (inst.name or m.name or f"mesh{k}"))[:60] or "mesh"
+        xf = UsdGeom.Xform.Define(stage, f"/Root/n{k}_{name}")
+        xf.AddTransformOp().Set(Gf.Matrix4d(np.asarray(inst.world, np.float64).T.tolist()))
+        mesh = UsdGeom.Mesh.Define(stage, f"/Root/n{k}_{name}/mesh")
+        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(m.positions, np.float32)))
+        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(m.faces), 3, np.int32)))
+        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.ascontiguousarray(m.faces.reshape(-1), np.int32)))
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        api = UsdGeom.PrimvarsAPI(mesh)
+        if m.normals is not None:
+            n = api.CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray, UsdGeom.Tokens.vertex)
+            n.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(m.normals, np.float32)))
+        for j, uv in enumerate(m.uvs):
+            st = np.stack([uv[:, 0], 1.0 - uv[:, 1]], -1).astype(np.float32)
+            pv = api.CreatePrimvar("st" if j == 0 else f"st{j}", Sdf.ValueTypeNames.TexCoord2fArray,
+                                   UsdGeom.Tokens.vertex)
+            pv.Set(Vt.Vec2fArray.FromNumpy(st))
+        if m.tangents is not None:
+            pv = api.CreatePrimvar("tangents", Sdf.ValueTypeNames.Float4Array, UsdGeom.Tokens.vertex)
+            pv.Set(Vt.Vec4fArray.FromNumpy(np.ascontiguousarray(m.tangents, np.float32)))
+        if m.material is not None and 0 <= m.material < len(mats):
+            UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mats[m.material])
+    stage.GetRootLayer().Save()

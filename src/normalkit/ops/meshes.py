@@ -16,7 +16,7 @@ from ._files import check_output, naming, write_report
 from ._result import Result
 
 PathLike = str | os.PathLike
-MESH_SUFFIXES = (".glb", ".gltf", ".usda", ".usdc", ".usd")  #: what ``tangents`` writes: glTF, or USD
+MESH_SUFFIXES = (".glb", ".gltf", ".usda", ".usdc", ".usd", ".usdz")  #: what ``tangents`` writes: glTF, or USD
 TANGENT_METHODS = ("mikktspace", "lengyel")
 
 
@@ -96,11 +96,15 @@ def each_primitive(scene: Any, make: Any) -> None:
 def tangents(input: PathLike, output: PathLike, options: TangentsOptions = TangentsOptions(), *,  # noqa: A002, B008
              overwrite: bool = False) -> Result:
     """Compute tangents for every primitive of a mesh file and write glTF with TANGENT (or USD with a
-    ``primvars:tangents``, for a .usda/.usdc/.usd output)."""
+    ``primvars:tangents``, for a .usda/.usdc/.usd/.usdz output)."""
     from ..io import load_scene, write_gltf
     from ..tangents import compute_tangents
 
-    check_output(output, suffixes=MESH_SUFFIXES, overwrite=overwrite)
+    dst = check_output(output, suffixes=MESH_SUFFIXES, overwrite=overwrite)
+    textures = dst.with_name(f"{dst.stem}_textures")  # where .usda/.usdc put their images
+    if dst.suffix.lower() in (".usda", ".usdc", ".usd") and textures.exists() and not overwrite:
+        raise NormalkitError(f"output {dst}: {textures} exists (pass --force to replace it)", option="output",
+                             file=str(dst))
     t0 = time.perf_counter()
     scene = load_scene(input)
     totals = {"vertices_in": 0, "vertices_out": 0, "triangles": 0, "degenerate_triangles": 0,
@@ -120,7 +124,7 @@ def tangents(input: PathLike, output: PathLike, options: TangentsOptions = Tange
         return out
 
     each_primitive(scene, make)
-    if Path(output).suffix.lower() in (".usda", ".usdc", ".usd"):
+    if Path(output).suffix.lower() in (".usda", ".usdc", ".usd", ".usdz"):
         from ..io.usd import write_usd
 
         path = write_usd(output, scene, overwrite=overwrite)
