@@ -77,3 +77,15 @@ def test_no_circle_between_packages():
 
     circles = sorted(p for p in graph if p in reach(p))
     assert circles == [], circles
+
+
+def test_building_the_command_line_loads_no_kernels():
+    """The parser (every command's options and help, the bake's map list included) is built without numba,
+    Embree or OpenGL: `normalkit --help` and a refused option answer in interpreter start-up time."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from normalkit.cli._main import build_parser; build_parser(); "
+            "print(sorted(m for m in ('numba', 'embreex', 'moderngl', 'pxr', 'ufbx') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -216,20 +216,20 @@ class MapSettings:
     id_by: str = "mesh"  #: "mesh" (part names) or "material"
 
     def check(self) -> None:
-        from .maps import BAKE_MAPS
+        from .maps import AO_RAYS, BAKE_MAPS, ID_BY
 
         for name in self.maps:
             if name not in BAKE_MAPS:
                 raise NormalkitError(f"{name}: not a map bake writes; expected one of {', '.join(BAKE_MAPS)}",
                                      option=name)
-        if not 1 <= self.rays <= 4096:
-            raise NormalkitError(f"ao_rays: expected 1 to 4096, got {self.rays}", option="ao_rays")
+        if not AO_RAYS[0] <= self.rays <= AO_RAYS[1]:
+            raise NormalkitError(f"ao_rays: expected {AO_RAYS[0]} to {AO_RAYS[1]}, got {self.rays}", option="ao_rays")
         for name in ("ao_distance", "thickness_distance"):
             v = getattr(self, name)
             if v is not None and (not np.isfinite(v) or v <= 0):
                 raise NormalkitError(f"{name}: expected a distance > 0, got {v}", option=name)
-        if self.id_by not in ("mesh", "material"):
-            raise NormalkitError(f"id_by: expected mesh or material, got {self.id_by!r}", option="id_by")
+        if self.id_by not in ID_BY:
+            raise NormalkitError(f"id_by: expected one of {', '.join(ID_BY)}, got {self.id_by!r}", option="id_by")
 
 
 def _groups(hp: HighPoly, low_part: NDArray, low_names: tuple[str, ...], match_names: bool,

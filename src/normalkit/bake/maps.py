@@ -33,30 +33,19 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from .rays import HighPoly
 
-#: The maps ``bake`` writes beside the normal map, by name: what each is (the docs and the CLI's help)
-BAKE_MAPS = {
-    "object_normals": "object-space normals of the high-poly (not tangent space; what engines use for static "
-                      "meshes)",
-    "height": "signed distance low -> high along the low-poly normal: 16-bit (mid-grey = the low surface, the "
-              "range in the file's metadata and the report) or float scene units (.exr/.npy)",
-    "ao": "ambient occlusion of the high-poly (--ao-rays cosine-weighted rays up to --ao-distance): 1 = open sky",
-    "bent_normals": "the mean unoccluded direction (tangent space, as the normal map)",
-    "curvature": "mean curvature of the high-poly: mid-grey flat, white convex (a sphere of --curvature-radius), "
-                 "float outputs hold H in 1/scene units",
-    "thickness": "mean distance into the high-poly (--ao-rays rays inward, capped at --thickness-distance) over "
-                 "that distance: 0 thin, 1 thick",
-    "id": "a colour per high-poly part (--id-by mesh) or material, made from its name",
-    "albedo": "the high-poly's base colour (factor x texture x vertex colour) at the hit, sRGB",
-    "roughness": "the high-poly's roughness (factor x metallic-roughness texture G) at the hit",
-    "metallic": "the high-poly's metalness (factor x metallic-roughness texture B) at the hit",
-}
-#: Maps read from the high-poly's materials at the hit
-MATERIAL_MAPS = ("albedo", "roughness", "metallic")
-#: Maps made from hemisphere rays (the ones --ao-rays prices)
-RAY_MAPS = ("ao", "bent_normals", "thickness")
-#: Channels each map accumulates per texel
-CHANNELS = {"normal": 3, "object_normals": 3, "height": 1, "ao": 1, "bent_normals": 3, "curvature": 1,
-            "thickness": 1, "id": 1, "albedo": 3, "roughness": 1, "metallic": 1}
+from .kinds import (  # noqa: E402, F401 - the tables, declared without numba (the CLI's options read them)
+    AO_RAYS,
+    BAKE_MAPS,
+    CHANNELS,
+    ID_BY,
+    KINDS,
+    MATERIAL_MAPS,
+    NEUTRAL,
+    RAY_MAPS,
+    VECTOR_MAPS,
+    MapKind,
+)
+
 RAY_BATCH = 1 << 20  #: hemisphere rays per Embree call
 
 
@@ -302,13 +291,6 @@ def match_key(name: str) -> str:
                 return low[: -len(tail)]
     return low
 
-
-#: What a texel no sample reached holds (beyond the padding): a flat normal, open sky, no height...
-NEUTRAL = {"normal": (0.0, 0.0, 1.0), "object_normals": (0.0, 0.0, 1.0), "height": (0.0,), "ao": (1.0,),
-           "bent_normals": (0.0, 0.0, 1.0), "curvature": (0.0,), "thickness": (0.0,), "id": (-1.0,),
-           "albedo": (0.0, 0.0, 0.0), "roughness": (1.0,), "metallic": (0.0,)}
-#: Maps whose three channels are unit vectors (their samples' mean is renormalised)
-VECTOR_MAPS = ("normal", "object_normals", "bent_normals")
 
 
 @dataclass(frozen=True)

@@ -114,7 +114,7 @@ def add_parsers(sub) -> None:
     k.add_argument("--low", required=True, metavar="LOW", help="low-poly mesh file (its UV set 0 is baked into)")
     k.add_argument("--cage", metavar="CAGE", help="a mesh with the low-poly's topology; rays start on it")
     k.add_argument("-o", "--output", required=True, help=".png/.tga/.tif, or .exr/.npy for float32")
-    from ..bake.maps import BAKE_MAPS
+    from ..bake.kinds import BAKE_MAPS
 
     g = k.add_argument_group("other maps from the same rays (each a file: .png/.tif, .exr/.npy for float32)")
     for name, what in BAKE_MAPS.items():  # outputs, as -o is: not options of the bake

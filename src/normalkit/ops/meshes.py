@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+from ..bake.kinds import AO_RAYS, ID_BY
 from ..errors import NormalkitError
 from ..generate.options import GREEN
 from ..options import Options, option
@@ -46,8 +47,8 @@ class BakeOptions(Options):
     bits: int = option(8, "integer output depth", choices=(8, 16))
     verify: bool = option(False, "measure the angular error as a renderer would show it")
     verify_points: int = option(1_000_000, "random surface points for --verify", lo=1, hi=100_000_000, metavar="N")
-    ao_rays: int = option(64, "hemisphere rays per sample for --ao, --bent-normals and --thickness", lo=1, hi=4096,
-                          metavar="N")
+    ao_rays: int = option(64, "hemisphere rays per sample for --ao, --bent-normals and --thickness", lo=AO_RAYS[0],
+                          hi=AO_RAYS[1], metavar="N")
     ao_distance: float | None = option(None, "how far AO rays look for occluders (default 10% of the low-poly's "
                                        "bounding-box diagonal)", lo=0, lo_open=True, metavar="D", unit="scene units")
     ao_low: bool = option(False, "the low-poly occludes AO rays too (by default only the high-poly does)")
@@ -56,8 +57,7 @@ class BakeOptions(Options):
     curvature_radius: float | None = option(None, "a convex sphere of this radius reads white in --curvature "
                                             "(default 2% of the diagonal)", lo=0, lo_open=True, metavar="R",
                                             unit="scene units")
-    id_by: str = option("mesh", "what --id colours: each high-poly part (mesh) or material", choices=("mesh",
-                                                                                                     "material"))
+    id_by: str = option("mesh", "what --id colours: each high-poly part (mesh) or material", choices=ID_BY)
     match_names: bool = option(False, "a low-poly part takes rays only from the high-poly parts of its name "
                                "(body_low from body_high)")
 
@@ -292,7 +292,7 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     work and a failure leaves none of them. ``report`` (a .json file) receives the report; ``progress`` a
     progress bar."""
     from ..bake import MapSettings, bake_normals, merge_high, verify_bake
-    from ..bake.maps import BAKE_MAPS
+    from ..bake.kinds import BAKE_MAPS
     from ..io import FLOAT_SUFFIXES, WRITE_SUFFIXES, write_normal_map
     from .maps import extra_outputs
 
@@ -310,7 +310,7 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     if report is not None:
         check_output(report, suffixes=(".json",), overwrite=overwrite, option="report")
     t0 = time.perf_counter()
-    from ..bake.maps import MATERIAL_MAPS
+    from ..bake.kinds import MATERIAL_MAPS
 
     low_parts, _, _ = scene_parts(low, "low-poly")
     highs: list[Any] = []

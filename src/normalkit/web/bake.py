@@ -87,7 +87,7 @@ def load_bake(report: str | Path) -> BakeView:
             or not isinstance(outputs.get("normal"), str):
         raise NormalkitError(f"--bake {p}: not a bake report (no inputs.low and outputs.normal; write one with "
                              "normalkit bake --report)")
-    from ..bake.maps import BAKE_MAPS
+    from ..bake.kinds import BAKE_MAPS
 
     files = {}
     for name, path in outputs.items():
