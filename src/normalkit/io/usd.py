@@ -7,7 +7,8 @@ texture-coordinate primvars (``st`` first, then the others by name, indexed or n
 ``primvars:tangents`` (float4, w the handedness: what :func:`write_usd` writes), the transform to the world,
 the stage's up axis and ``metersPerUnit`` (to glTF's Y-up metres), and the bound ``UsdPreviewSurface``:
 ``diffuseColor`` (value or texture), ``roughness``, ``metallic`` and the ``normal`` texture with its UV set (the
-``UsdPrimvarReader_float2`` feeding it). USD's ``st`` has v upward: v' = 1 - v. A mesh with a subdivision
+``UsdPrimvarReader_float2`` feeding it). Corners become vertices as :mod:`normalkit.io._corners` says (the v
+flip of ``st`` included). A mesh with a subdivision
 scheme is read as its control cage (not subdivided). Layers and textures outside the model's folder (or its
 .usdz package) are refused before the stage is composed.
 """
@@ -24,7 +25,6 @@ from ..scene import ImageData, Instance, Material, Scene, TextureRef
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 WRITE_USD_SUFFIXES = (".usda", ".usdc", ".usd")
-MAX_CORNERS = 200_000_000
 
 
 def _pxr(p: Path):
@@ -140,7 +140,7 @@ def _interpolated(p: Path, name: str, values: np.ndarray, indices: np.ndarray | 
 def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
     from pxr import UsdGeom
 
-    from .fbx import _primitives
+    from ._corners import MAX_CORNERS, corner_meshes
 
     mesh = UsdGeom.Mesh(prim)
     where = f"{prim.GetPath()}"
@@ -157,9 +157,9 @@ def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
     if mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded:  # reverse each face's corners
         order = np.concatenate([b + np.arange(c)[::-1] for b, c in zip(begin, counts, strict=True)])
         corners = corners[order]
-    arrays: dict[str, np.ndarray] = {"u_pos_v": points.astype(np.float32), "u_pos_i": corners,
-                                     "u_faces": np.stack([begin, counts], -1),
-                                     "u_fmat": np.zeros(len(counts), np.int64)}
+    arrays: dict[str, np.ndarray] = {"pos_v": points.astype(np.float32), "pos_i": corners,
+                                     "faces": np.stack([begin, counts], -1),
+                                     "fmat": np.zeros(len(counts), np.int64)}
     api = UsdGeom.PrimvarsAPI(prim)
 
     def primvar(pv) -> tuple[np.ndarray, np.ndarray] | None:
@@ -179,7 +179,7 @@ def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
         values = np.asarray(mesh.GetNormalsAttr().Get(), np.float64).reshape(-1, 3)
         normals = _interpolated(p, f"{where} normals", values, None, mesh.GetNormalsInterpolation(), counts, corners)
     if normals is not None:
-        arrays["u_nrm_v"], arrays["u_nrm_i"] = normals[0].astype(np.float32), normals[1]
+        arrays["nrm_v"], arrays["nrm_i"] = normals[0].astype(np.float32), normals[1]
     texcoords = [pv for pv in api.GetPrimvars() if pv.GetTypeName().role == "TextureCoordinate"
                  or str(pv.GetTypeName()) in ("texCoord2f[]", "float2[]") and pv.GetPrimvarName() in ("st", "uv")]
     texcoords.sort(key=lambda pv: (pv.GetPrimvarName() != (sets[0] if sets else "st"), pv.GetPrimvarName() != "st",
@@ -189,9 +189,8 @@ def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
         got = primvar(pv)
         if got is None or got[0].shape[1] != 2:
             continue
-        arrays[f"u_uv{len(uv_sets)}_v"], arrays[f"u_uv{len(uv_sets)}_i"] = got[0].astype(np.float32), got[1]
+        arrays[f"uv{len(uv_sets)}_v"], arrays[f"uv{len(uv_sets)}_i"] = got[0].astype(np.float32), got[1]
         uv_sets.append({"name": str(pv.GetPrimvarName())})
-    info = {"name": where, "uv_sets": uv_sets}
     tan = api.GetPrimvar("tangents")
     if tan and tan.HasValue() and normals is not None and uv_sets:
         got = primvar(tan)
@@ -200,9 +199,9 @@ def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
             n = normals[0][normals[1]]
             b = got[0][got[1]][:, 3:4] * np.cross(n, t)
             ident = np.arange(len(corners))
-            arrays["u_tan0_v"], arrays["u_tan0_i"] = t.astype(np.float32), ident
-            arrays["u_bit0_v"], arrays["u_bit0_i"] = b.astype(np.float32), ident
-    meshes = _primitives(p, "u", info, arrays, [] if mi is None else [mi])
+            arrays["tan0_v"], arrays["tan0_i"] = t.astype(np.float32), ident
+            arrays["bit0_v"], arrays["bit0_i"] = b.astype(np.float32), ident
+    meshes = corner_meshes(p, where, arrays, len(uv_sets), [] if mi is None else [mi])
     if not meshes:
         return None
     m = meshes[0][0]
