@@ -129,6 +129,14 @@ def test_the_page_shows_the_baked_maps_and_the_low_poly_with_its_normal_map(serv
         page.wait_for_timeout(800)
         assert page.inner_text("#gl_caption").startswith("rock_low.glb")
         mapped = _canvas(page)
+        # the bake's own map, not the generated one: a new Strength repaints the map and leaves this view alone
+        before = int(page.evaluate("document.body.dataset.painted || 0"))
+        page.fill("#strength_n", "40")
+        page.dispatch_event("#strength_n", "input")
+        page.wait_for_function(f"Number(document.body.dataset.painted || 0) > {before}", timeout=30_000)
+        page.evaluate("window.studio.draw()")
+        page.wait_for_timeout(800)
+        same = _canvas(page)
         page.select_option("#shading", "vertex")
         page.dispatch_event("#shading", "change")
         page.wait_for_timeout(800)
@@ -139,4 +147,5 @@ def test_the_page_shows_the_baked_maps_and_the_low_poly_with_its_normal_map(serv
     # the bumps of the baked map show on the low-poly (and only where the map is applied)
     diff = np.abs(mapped[..., :3].astype(int) - smooth[..., :3].astype(int)).max(axis=2)[both]
     assert (diff > 12).mean() > 0.05, (diff > 12).mean()
+    assert np.abs(mapped.astype(int) - same.astype(int)).max() <= 1
     assert problems == []
