@@ -96,14 +96,14 @@ def khronos(page, folder):
     pg.close()
 
 
-def _three(page, name: str, camera, *, spec: bool = True) -> np.ndarray:
+def _three(page, name: str, camera, *, spec: bool = True, lights: int = 2) -> np.ndarray:
     from normalkit.io import decode_image_bytes
 
     out = page.evaluate("(a) => window.renderGLTF(a)", {
         "url": f"/{name}", "width": SIZE[0], "height": SIZE[1], "eye": list(camera.eye),
         "target": list(camera.target), "fov": camera.fov, "near": camera.near, "far": camera.far, "spec": spec})
     assert not page.problems, page.problems
-    assert out["lights"] >= 2
+    assert out["lights"] >= lights
     return decode_image_bytes(base64.b64decode(out["png"].split(",", 1)[1]), what="three.js")
 
 
@@ -125,11 +125,11 @@ def _khronos(page, name: str, camera) -> np.ndarray:
     return img
 
 
-def _ours(renderer, path: Path, camera, **kw) -> np.ndarray:
+def _ours(renderer, path: Path, camera, *, lights: int = 2, **kw) -> np.ndarray:
     from normalkit.io import load_scene
 
     scene = load_scene(path)
-    assert len(scene.lights) >= 2  # the file's lights, read by our KHR_lights_punctual reader
+    assert len(scene.lights) >= lights  # the file's lights, read by our KHR_lights_punctual reader
     s = render.RenderSettings(size=SIZE, camera=camera, shading="pbr", environment=None, tone_mapping="neutral",
                               samples=4, **kw)
     return renderer.render(scene, s).pixels
@@ -153,17 +153,17 @@ LIGHTS = [Light(kind="directional", vector=(-0.5, 0.6, 0.8), intensity=2.5, name
           Light(kind="directional", vector=(0.3, 0.5, -0.8), intensity=3.0, name="rim")]  # grazing: Fresnel shows
 
 
-def _with_lights(src: Path, dst: Path) -> Path:
-    """A copy of a glTF file with LIGHTS added as KHR_lights_punctual nodes (the rest untouched)."""
+def _with_lights(src: Path, dst: Path, lights: list[Light] = LIGHTS) -> Path:
+    """A copy of a glTF file with lights (LIGHTS) added as KHR_lights_punctual nodes (the rest untouched)."""
     import pygltflib
 
     from normalkit.io.gltf import light_def, light_matrix
 
     doc = pygltflib.GLTF2().load(str(src))
     doc.extensionsUsed = [*(doc.extensionsUsed or []), "KHR_lights_punctual"]
-    doc.extensions = {**(doc.extensions or {}), "KHR_lights_punctual": {"lights": [light_def(lt) for lt in LIGHTS]}}
+    doc.extensions = {**(doc.extensions or {}), "KHR_lights_punctual": {"lights": [light_def(lt) for lt in lights]}}
     root = doc.scenes[doc.scene or 0]
-    for i, lt in enumerate(LIGHTS):
+    for i, lt in enumerate(lights):
         doc.nodes.append(pygltflib.Node(name=lt.name, matrix=light_matrix(lt),
                                         extensions={"KHR_lights_punctual": {"light": i}}))
         root.nodes.append(len(doc.nodes) - 1)
@@ -171,14 +171,14 @@ def _with_lights(src: Path, dst: Path) -> Path:
     return dst
 
 
-def _grid(path: Path, min_roughness: float = 0.0) -> Path:
+def _grid(path: Path, min_roughness: float = 0.0, lights: list[Light] = LIGHTS) -> Path:
     """5 x 5 spheres, metallic 0..1 (rows, top to bottom) x roughness 0..1 (columns), on a glossy floor seen
     at a grazing angle (where Fresnel matters), written by normalkit."""
     from normalkit.io.gltf import write_gltf
     from normalkit.mesh import plane
 
     mesh = uv_sphere(48, 96)
-    scene = Scene(lights=list(LIGHTS))
+    scene = Scene(lights=list(lights))
     for i in range(5):
         for j in range(5):
             world = np.diag([0.42, 0.42, 0.42, 1.0])
@@ -206,7 +206,7 @@ def sphere_grid_from_005(folder) -> Path:
 @pytest.fixture(scope="module")
 def with_tangents(folder):
     """A published asset with MikkTSpace tangents written in (so both renderers use the same frame) and LIGHTS."""
-    def make(path: Path) -> Path:
+    def make(path: Path, lights: list[Light] = LIGHTS, prefix: str = "lit") -> Path:
         from normalkit.io import load_scene
         from normalkit.io.gltf import write_gltf
         from normalkit.tangents import compute_tangents
@@ -216,7 +216,7 @@ def with_tangents(folder):
             if inst.mesh.tangents is None and inst.mesh.uvs:
                 inst.mesh, _ = compute_tangents(inst.mesh)
         tmp = write_gltf(folder / f"t_{path.name}", scene, overwrite=True)
-        return _with_lights(tmp, folder / f"lit_{path.name}")
+        return _with_lights(tmp, folder / f"{prefix}_{path.name}", lights)
     return make
 
 
@@ -314,3 +314,33 @@ def test_three_as_shipped_departs_from_the_specification(page, sphere_grid, rend
     mean, p99, _ = _difference(ours, _three(page, sphere_grid.name, GRID_CAMERA, spec=False))
     print(f"three.js as shipped vs normalkit: mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255")
     assert mean > MEAN_LIMIT or p99 > P99_LIMIT, (mean * 255, p99 * 255)
+
+
+#: the issue's bar for "three.js as shipped": one directional light of pi lux, no environment, neutral tone mapping
+BAR_LIGHTS = [Light(kind="directional", vector=(-0.5, 0.6, 0.8), intensity=float(np.pi), name="key")]
+
+
+@pytest.mark.parametrize("name", ["spheres", "DamagedHelmet.glb", "NormalTangentMirrorTest.glb"])
+def test_three_as_shipped_is_normalkit_with_energy_compensation_and_specular_aa(page, renderer, folder, asset,
+                                                                               with_tangents, name):
+    """three.js as shipped (its multiple-scattering compensation and geometric specular anti-aliasing kept) is
+    reproduced by --energy-compensation --specular-aa: mean <= 3/255, p99 <= 32/255; without the two options
+    normalkit is glTF's model and departs from it (figures in docs/rendering.md)."""
+    if name == "spheres":
+        path, camera = _grid(folder / "bar_spheres.glb", lights=BAR_LIGHTS), GRID_CAMERA
+    else:
+        path = with_tangents(asset(name), BAR_LIGHTS, "bar")
+        camera = HELMET_CAMERA if name.startswith("Damaged") else MIRROR_CAMERA
+    theirs = _three(page, path.name, camera, spec=False, lights=1)
+    mean, p99, n = _difference(_ours(renderer, path, camera, lights=1, energy_compensation=True, specular_aa=True),
+                               theirs)
+    spec_mean, spec_p99, _ = _difference(_ours(renderer, path, camera, lights=1), theirs)
+    print(f"three.js as shipped, {name}: with the options mean {mean * 255:.2f}/255, p99 {p99 * 255:.2f}/255; "
+          f"glTF's model mean {spec_mean * 255:.2f}/255, p99 {spec_p99 * 255:.2f}/255 over {n} pixels")
+    assert n > 20000
+    assert mean <= 3 / 255 and p99 <= 32 / 255, (mean * 255, p99 * 255)
+    assert spec_mean > mean and spec_p99 > p99  # the options are what closes the gap
+    if name == "spheres":  # and each of them: one alone leaves 1.63/255 (energy) or 2.75/255 (anti-aliasing)
+        for alone in ({"energy_compensation": True}, {"specular_aa": True}):
+            one = _difference(_ours(renderer, path, camera, lights=1, **alone), theirs)[0]
+            assert one > mean + 1 / 255, (alone, one * 255, mean * 255)

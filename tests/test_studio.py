@@ -355,7 +355,7 @@ def _mesh(payload):
                 tangents=arr("tangent", "<f4", 4), faces=arr("index", "<u4", 3).astype(np.int64), material=0)
 
 
-def _moderngl_frame(session, mesh, *, pbr: dict | None = None, energy_compensation: bool = False) -> np.ndarray:
+def _moderngl_frame(session, mesh, *, pbr: dict | None = None, **options: bool) -> np.ndarray:
     """The same scene through `normalkit render`'s renderer: the mesh the page drew, its textures, camera, light."""
     pytest.importorskip("moderngl")
     from normalkit.render import Camera, Light, Renderer, RenderSettings
@@ -379,7 +379,8 @@ def _moderngl_frame(session, mesh, *, pbr: dict | None = None, energy_compensati
         from normalkit.render import default_lights
 
         settings.shading = "pbr"
-        settings.energy_compensation = energy_compensation
+        for name, value in options.items():  # energy_compensation, specular_aa
+            setattr(settings, name, value)
         settings.lights = [Light(vector=light, intensity=default_lights("pbr")[0].intensity)]
     return Renderer().render(scene, settings).pixels
 
@@ -424,6 +425,13 @@ def test_the_webgl2_pbr_render_agrees_with_normalkit_render(page, server):
     assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
     plain = _browser_frame(page, lighting="pbr", **rough)
     assert _compare(plain, got)[1] > 2.0  # and it changes the rough metal
+    smooth = {"metallic": 1.0, "roughness": 0.2}  # specular anti-aliasing: the same derivatives, the same picture
+    ref = _moderngl_frame(server[1], sphere, pbr=smooth, specular_aa=True)
+    got = _browser_frame(page, lighting="pbr", specularAa=True, **smooth)
+    covered, mean, within = _compare(ref, got)
+    assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
+    plain = _browser_frame(page, lighting="pbr", **smooth)
+    assert _compare(plain, got)[1] > 0.4  # and it widens the smooth metal's highlights (0.63 here)
     assert page.problems == []
 
 

@@ -134,6 +134,8 @@ class RenderOptions(Options):
     samples: int = option(4, "MSAA samples (colour only; 1: none)", lo=1, hi=16, metavar="N")
     energy_compensation: bool = option(False, "pbr: give back the energy single-scattering GGX loses on rough "
                                               "metals (multiple scattering, as Filament; off: glTF's model)")
+    specular_aa: bool = option(False, "pbr: widen highlights where the surface curves faster than a pixel (geometric "
+                                      "specular anti-aliasing, as three.js ships it; off: glTF's model)")
     background: str = option("transparent", "transparent (PNG, TIFF and TGA keep straight alpha, edges included), or "
                              "a CSS colour to composite over: black, #202020, rgb(32,32,32)", metavar="COLOR",
                              validate=parse_background)
@@ -316,7 +318,7 @@ def render(scene: str, output: PathLike, options: RenderOptions = RenderOptions(
     settings = RenderSettings(size=size, camera=camera, shading=shading, normals=o.normals, frame=o.frame,
                               aov=o.aov, samples=o.samples, environment=environment, exposure=o.exposure,
                               tone_mapping=o.tone_mapping, background=parse_background(o.background),
-                              energy_compensation=o.energy_compensation)
+                              energy_compensation=o.energy_compensation, specular_aa=o.specular_aa)
     if lights:
         from ..render import Light, default_lights
 

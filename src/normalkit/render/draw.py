@@ -114,6 +114,8 @@ def features(mat: Material, mesh: Mesh, s: RenderSettings, *, environment: bool,
             lit_by_environment = True
         if s.energy_compensation:
             defines.append("ENERGY_COMPENSATION")
+        if s.specular_aa:
+            defines.append("SPECULAR_AA")
     if s.aov is None and s.output == "linear":
         defines.append("OUTPUT_LINEAR")
     elif s.tone() != "none":
@@ -152,6 +154,8 @@ def uniforms(inst: Any, mat: Material, f: Features, s: RenderSettings, view: NDA
         out[b.prefix + "_map"] = b.unit
         out[b.prefix + "_uv"] = b.ref.uv_matrix()
         out[b.prefix + "_set"] = 1 if b.ref.texcoord == 1 and len(inst.mesh.uvs) > 1 else 0
+    if "SPECULAR_AA" in f.defines:
+        out["u_view_rotation"] = np.asarray(view, float)[:3, :3]
     if f.brdf_lut:
         out["u_brdf_lut"] = SAMPLERS["u_brdf_lut"]
     if f.environment:

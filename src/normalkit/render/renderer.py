@@ -75,6 +75,8 @@ class RenderSettings:
     anisotropy: float = 1.0  #: texture anisotropy; cheap on GPUs, ~0.5 s a 1080p frame on llvmpipe at 8
     #: PBR: give back the energy single-scattering GGX loses (brdf.glsl's energy_compensation); off: glTF's model
     energy_compensation: bool = False
+    #: PBR: three.js's geometric specular anti-aliasing (brdf.glsl's specular_aa); off: glTF's model
+    specular_aa: bool = False
 
     def validate(self) -> None:
         w, h = self.size

@@ -62,6 +62,23 @@ vec3 energy_compensation(Surface s, float nv) {
 #endif
 }
 
+// SPECULAR_AA (an option, not glTF's model): geometric specular anti-aliasing as three.js ships it
+// (lights_physical_fragment): the roughness grows by the largest change, between neighbouring pixels, of the
+// interpolated normal before the map, in view space, so a highlight on a curvature finer than a pixel widens
+// instead of flickering. geometric_normal is unit and in world space.
+#ifdef SPECULAR_AA
+uniform mat3 u_view_rotation;  // world -> view
+#endif
+float specular_aa(float roughness, vec3 geometric_normal) {
+#ifdef SPECULAR_AA
+    vec3 n = u_view_rotation * geometric_normal;
+    vec3 d = max(abs(dFdx(n)), abs(dFdy(n)));
+    return min(max(roughness, MIN_ROUGHNESS) + max(max(d.x, d.y), d.z), 1.0);
+#else
+    return roughness;
+#endif
+}
+
 // One light's contribution (radiance x BRDF x n.l), the two lobes apart.
 void brdf_direct(Surface s, vec3 n, vec3 v, vec3 l, vec3 radiance, inout vec3 diffuse, inout vec3 specular) {
     float nl = clamp(dot(n, l), 0.0, 1.0);

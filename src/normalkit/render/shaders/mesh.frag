@@ -3,7 +3,7 @@
 // (brdf.glsl; HAS_ENVIRONMENT adds image-based light, ibl.glsl). Both read the same material.
 // Defines: HAS_NORMAL_MAP, HAS_BASE_COLOR_MAP, HAS_METALLIC_ROUGHNESS_MAP, HAS_OCCLUSION_MAP, HAS_EMISSIVE_MAP,
 //          HAS_VERTEX_COLOR, ALPHA_MASK, ALPHA_BLEND, FRAME_ORTHONORMAL, DOUBLE_SIDED,
-//          LIGHTING_PBR, HAS_ENVIRONMENT, ENERGY_COMPENSATION, TONEMAP_NEUTRAL | TONEMAP_ACES, OUTPUT_LINEAR (float radiance out),
+//          LIGHTING_PBR, HAS_ENVIRONMENT, ENERGY_COMPENSATION, SPECULAR_AA, TONEMAP_NEUTRAL | TONEMAP_ACES, OUTPUT_LINEAR (float radiance out),
 //          NORMALS_FLAT | NORMALS_VERTEX | NORMALS_WORLD_SPACE (default: normal-mapped),
 //          AOV_NORMAL | AOV_TANGENT | AOV_BITANGENT | AOV_UV | AOV_NORMAL_MAP | AOV_INTERP_NORMAL | AOV_INTERP_TANGENT
 //          | AOV_DIFFUSE | AOV_SPECULAR (linear radiance of one lobe),
@@ -121,6 +121,7 @@ void main() {
     roughness *= mr.g;
     metallic *= mr.b;
 #endif
+    roughness = specular_aa(roughness, normalize(f.n));  // unchanged unless SPECULAR_AA
     Surface s = make_surface(base.rgb, clamp(metallic, 0.0, 1.0), roughness);
     vec3 v = normalize(u_eye - v_world_position);
     for (int i = 0; i < u_light_count; ++i) {

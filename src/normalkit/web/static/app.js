@@ -363,6 +363,7 @@ function settings() {
            frame: $("frame").value, debug: $("debug").value, uvScale: [uv, uv], yFlip: $("y").value === "directx",
            ignoreW: $("ignore_w").checked, lighting: $("lighting").value, metallic: Number($("metallic").value),
            roughness: Number($("roughness").value), energyCompensation: $("energy").checked,
+           specularAa: $("specular_aa").checked,
            ...window.studio.overrides };
 }
 
@@ -401,7 +402,7 @@ async function draw3d() {
 function lightingControls() {  // the sliders that mean something for the chosen lighting
   const pbr = $("lighting").value === "pbr";
   $("specular").disabled = pbr;
-  $("metallic").disabled = $("roughness").disabled = $("energy").disabled = !pbr;
+  $("metallic").disabled = $("roughness").disabled = $("energy").disabled = $("specular_aa").disabled = !pbr;
 }
 
 let userMesh = null;  // the user's model (its payload), listed in the Mesh dropdown once loaded
@@ -543,7 +544,7 @@ function wire() {
   });
   for (const b of document.querySelectorAll('[role="tab"]')) b.addEventListener("click", () => setView(b.dataset.view));
   for (const id of ["shading", "frame", "debug", "uv_scale", "elevation", "azimuth", "intensity", "specular",
-                    "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy"]) $(id).addEventListener("input", () => draw());
+                    "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy", "specular_aa"]) $(id).addEventListener("input", () => draw());
   $("lighting").addEventListener("input", lightingControls);
   $("mesh").addEventListener("change", () => loadMesh($("mesh").value));
   $("baked_map").addEventListener("change", () => bakedImage($("baked_map").value).then(draw2d).catch((e) => showError(e)));

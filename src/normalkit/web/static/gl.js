@@ -225,6 +225,7 @@ export class Viewer {
       defines.push("LIGHTING_PBR", "TONEMAP_NEUTRAL");
       if (this.environment) defines.push("HAS_ENVIRONMENT");
       if (this.environment && s.energyCompensation) defines.push("ENERGY_COMPENSATION");  // the LUT is bound
+      if (s.specularAa) defines.push("SPECULAR_AA");
     }
     const p = await this.program(defines);
     const w = this.canvas.width, h = this.canvas.height;
@@ -245,8 +246,10 @@ export class Viewer {
     gl.useProgram(p);
     const dist = Math.hypot(...sub(s.eye, s.target));
     const near = Math.max(dist * 0.01, 1e-4), far = dist * 10 + 10;  // Camera.matrices
-    const vp = multiply(perspective(s.fov, w / h, near, far), lookAt(s.eye, s.target));
+    const view = lookAt(s.eye, s.target);
+    const vp = multiply(perspective(s.fov, w / h, near, far), view);
     const u = (name) => gl.getUniformLocation(p, name);
+    gl.uniformMatrix3fv(u("u_view_rotation"), false, [0, 1, 2, 4, 5, 6, 8, 9, 10].map((i) => view[i]));
     gl.uniformMatrix4fv(u("u_world"), false, IDENTITY4);
     gl.uniformMatrix3fv(u("u_world_inverse_transpose"), false, IDENTITY3);
     gl.uniformMatrix4fv(u("u_view_projection"), false, vp);
