@@ -677,3 +677,55 @@ def test_the_lit_planes_wipe_runs_across_the_plane_with_a_divider(page):
     white = np.flatnonzero((half[..., :3] > 250).all(2).mean(0) > 0.9)  # a full-height white line
     assert white.size and abs(white.mean() - (left + right) / 2) < 0.02 * w, (white, left, right)
     assert page.problems == []
+
+
+def _flat(page) -> np.ndarray:
+    import base64
+
+    page.evaluate("window.studio.draw()")
+    url = page.evaluate("document.getElementById('flat').toDataURL('image/png')")
+    return decode_image_bytes(base64.b64decode(url.split(",", 1)[1])).astype(int)
+
+
+def test_ab_compare_shows_a_kept_option_set_beside_the_current_one_and_swaps(page):
+    """Keep as A, change an option: split shows A's map left of the middle and the current (B) right of it, the
+    same pixels as "A only" and "off" there, in the 2D map view and in 3D; Swap makes A's options current."""
+    page.click("[role=tab][data-view=map]")
+    command = "(s) => document.getElementById('command').value.includes(s)"
+    _set(page, "#strength_n", "2")
+    page.wait_for_function(command, arg="--strength 2", timeout=30_000)
+    assert page.is_disabled("#compare")
+    page.click("#keep_a")
+    page.wait_for_function("!document.getElementById('compare').disabled", timeout=30_000)
+    _set(page, "#strength_n", "20")
+    page.wait_for_function(command, arg="--strength 20", timeout=30_000)
+    views = {}
+    for mode in ("off", "a", "split"):
+        page.select_option("#compare", mode)
+        views[mode] = _flat(page)
+    b, a, split = views["off"], views["a"], views["split"]
+    mid = round(split.shape[1] / 2)
+    assert np.abs(a - b).mean() > 1.0  # strength 2 against 20
+    assert np.array_equal(split[30:, :mid - 1], a[30:, :mid - 1])  # below the letters, left of the divider: A
+    assert np.array_equal(split[30:, mid + 1:], b[30:, mid + 1:])  # right of it: B
+    assert "strength 2 / 20" in page.inner_text("#flat_caption")
+
+    page.click("[role=tab][data-view='3d']")
+    frames = {}
+    for mode in ("off", "a", "split"):
+        page.select_option("#compare", mode)
+        frames[mode] = _browser_frame(page).astype(int)
+    mid = frames["split"].shape[1] // 2
+    assert np.abs(frames["a"] - frames["off"]).mean() > 0.5
+    assert np.abs(frames["split"][:, :mid - 1] - frames["a"][:, :mid - 1]).max() <= 1
+    assert np.abs(frames["split"][:, mid + 1:] - frames["off"][:, mid + 1:]).max() <= 1
+
+    before = int(page.evaluate("document.body.dataset.painted || 0"))
+    page.click("#swap_ab")  # A's options are current again, and the strength-20 map is A now
+    _painted(page, before)
+    assert page.input_value("#strength_n") == "2"
+    page.wait_for_function(command, arg="--strength 2", timeout=30_000)
+    page.click("[role=tab][data-view=map]")
+    page.select_option("#compare", "a")
+    assert np.array_equal(_flat(page), b)
+    assert page.problems == []

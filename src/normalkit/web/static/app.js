@@ -236,6 +236,47 @@ async function bitmap(r) { return createImageBitmap(await r.blob(), { colorSpace
 // Live at production sizes: while a slider moves, a reduced preview (every k-th texel, at most LIVE_MAX on a side:
 // the server scales slopes and blur so it looks like the full map) is painted at the full map's size; the full
 // map follows when the slider has been still for FULL_AFTER_MS. Only the newest request is alive.
+// ------------------------------------------------------------------ A/B compare: A is a kept option set and its
+// full map; B is always the current options. Split shows A left of the middle and B right of it, in the 2D views
+// and in 3D; "A only" shows A where B was. Swap makes A current (one step of the undo history).
+const compareA = { options: null, image: null };
+function compareMode() { return compareA.image ? $("compare").value : "off"; }
+function optionDiff(a, b) {  // "strength 2 / 10, kernel sobel / scharr": where A and B differ
+  const out = [];
+  for (const o of OPTIONS) if (String(a[o.name]) !== String(b[o.name])) out.push(`${o.name} ${a[o.name]} / ${b[o.name]}`);
+  return out.length ? out.join(", ") : "the same options";
+}
+async function fullMap(q, signal) {  // the map of a query string at full size, as an ImageBitmap
+  const r = await api("/api/map.rgba?" + q, { signal });
+  const w = Number(r.headers.get("x-normalkit-width")), h = Number(r.headers.get("x-normalkit-height"));
+  const pixels = new ImageData(new Uint8ClampedArray(await r.arrayBuffer()), w, h);
+  return createImageBitmap(pixels, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
+}
+async function keepA() {
+  try {
+    busy(+1);
+    const options = snapshot();
+    compareA.image = reduced || !mapImage ? await fullMap(query()) : mapImage;
+    compareA.options = options;
+    if (viewer) viewer.setTexture("normalA", compareA.image);
+    $("compare").disabled = $("swap_ab").disabled = false;
+    if ($("compare").value === "off") $("compare").value = "split";
+    say("A kept: " + optionDiff(options, snapshot()));
+    await draw();
+  } catch (e) { showError(e); } finally { busy(-1); }
+}
+function swapAB() {
+  if (!compareA.options) return;
+  const a = compareA.options;
+  compareA.options = snapshot();
+  if (mapImage && !reduced) {
+    compareA.image = mapImage;
+    if (viewer) viewer.setTexture("normalA", compareA.image);
+  }
+  restore(a);  // the map of A is made again as the current one (the same bytes)
+  record();
+}
+
 const LIVE_MAX = 512, FULL_AFTER_MS = 200;
 let fullTimer = null;
 let reduced = false;  // the map on screen is a reduced preview
@@ -335,14 +376,42 @@ function draw2d() {
   const s = zoom.scale || fit;
   const w = iw * s, h = ih * s;
   const x0 = (c.width - w * tiles) / 2 + zoom.x, y0 = (c.height - h * tiles) / 2 + zoom.y;
-  for (let i = 0; i < tiles; i++) for (let j = 0; j < tiles; j++) ctx.drawImage(img, x0 + i * w, y0 + j * h, w, h);
+  const mode = img === mapImage ? compareMode() : "off";  // A/B applies to the map and its tiling
+  const paint = (im) => { for (let i = 0; i < tiles; i++) for (let j = 0; j < tiles; j++) ctx.drawImage(im, x0 + i * w, y0 + j * h, w, h); };
+  paint(mode === "a" ? compareA.image : img);
+  if (mode === "split") {
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(0, 0, Math.round(c.width / 2), c.height);
+    ctx.clip();
+    ctx.fillStyle = "#1b1b1f";
+    ctx.fillRect(0, 0, c.width, c.height);
+    paint(compareA.image);
+    ctx.restore();
+    compareMarks(ctx, c.width, c.height);
+  }
   $("zoom_v").textContent = `${(s * 100).toFixed(s < 1 ? 1 : 0)} %`;
   const what = { map: "The normal map as stored (RGB = XYZ · 0.5 + 0.5)", height: "The height the map is made from",
                  ao: "Ambient occlusion of the same relief (white: the whole sky seen)",
                  curvature: "Curvature of the same relief (mid-grey flat, light bumps, dark hollows)",
                  tile: "The map tiled 3×3: seams show where the edges do not match",
                  baked: `The bake's ${$("baked_map").value.replace("_", " ")} map (normalkit bake; 8-bit to look at)` }[view];
-  $("flat_caption").textContent = `${what}; ${iw}×${ih} texels` + (iw !== img.width ? ` (a ${img.width}×${img.height} preview while the control moves).` : ".");
+  $("flat_caption").textContent = `${what}; ${iw}×${ih} texels` + (iw !== img.width ? ` (a ${img.width}×${img.height} preview while the control moves).` : ".")
+    + compareCaption(mode);
+}
+
+function compareMarks(ctx, w, h) {  // the divider and the two letters over a split 2D view
+  ctx.fillStyle = "#ffffff";
+  ctx.fillRect(Math.round(w / 2) - 1, 0, 2, h);
+  ctx.font = "bold 16px sans-serif";
+  ctx.fillText("A", 10, 22);
+  ctx.fillText("B", Math.round(w / 2) + 10, 22);
+}
+
+function compareCaption(mode) {
+  if (mode === "off") return "";
+  const diff = optionDiff(compareA.options, snapshot());
+  return mode === "a" ? ` Showing A (${diff}).` : ` Left: A, right: B (the current options); ${diff}.`;
 }
 
 // ------------------------------------------------------------------ 3D and the lit plane (WebGL2)
@@ -375,6 +444,7 @@ async function draw() {
 async function draw3d() {
   if (!viewer || !viewer.mesh) return;
   if (textureStale && mapImage && !bakeActive) { viewer.setTexture("normal", mapImage); textureStale = false; }
+  if (compareA.image && !viewer.textures.normalA) viewer.setTexture("normalA", compareA.image);  // kept before 3D opened
   if (albedoFor !== $("image").value && !bakeActive) await loadAlbedo();
   const c = $("gl");
   const box = $("gl_box").getBoundingClientRect();  // the canvas fills its box; its pixels follow the box
@@ -390,6 +460,15 @@ async function draw3d() {
     await viewer.draw({ ...s, scissor: [x, 1] }, { clear: false });
     viewer.divider(x);
     $("gl_caption").textContent = "Left of the wipe: the plane lit with its surface normal only. Right: with the map. Drag the light with alt-drag or the sliders.";
+  } else if (compareMode() !== "off" && !bakeActive) {  // A/B: A's map left of the middle (or everywhere), B's right
+    const a = { ...s, normalSlot: "normalA" };
+    if (compareMode() === "a") await viewer.draw(a);
+    else {
+      await viewer.draw({ ...a, scissor: [0, 0.5] });
+      await viewer.draw({ ...s, scissor: [0.5, 1] }, { clear: false });
+      viewer.divider(0.5);
+    }
+    $("gl_caption").textContent = `${viewer.mesh.name}:` + compareCaption(compareMode());
   } else {
     await viewer.draw(s);
     const lit = s.lighting === "pbr" ? `PBR (metallic ${s.metallic}, roughness ${s.roughness}, studio environment)` : "Blinn-Phong";
@@ -516,6 +595,9 @@ function wire() {
     if (isSlider(o)) $(o.name + "_n").addEventListener("change", record);
   }
   $("reset").addEventListener("click", () => { resetOptions(); record(); refresh(); });
+  $("keep_a").addEventListener("click", keepA);
+  $("swap_ab").addEventListener("click", swapAB);
+  $("compare").addEventListener("input", () => draw());
   document.addEventListener("keydown", (e) => {
     if (!(e.ctrlKey || e.metaKey) || e.key.toLowerCase() !== "z") return;
     if (e.target.matches && e.target.matches("textarea, input[type=text]")) return;  // the box's own undo

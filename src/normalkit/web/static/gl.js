@@ -282,9 +282,10 @@ export class Viewer {
     s.lights.forEach((l, i) => { pos.set(l.position, i * 4); col.set(l.color.map((c) => c * lux), i * 3); });
     gl.uniform4fv(u("u_light_position"), pos);
     gl.uniform3fv(u("u_light_color"), col);
-    if (this.textures.normal) {
+    const normal = this.textures[s.normalSlot || "normal"];  // the A/B compare's A lives in its own slot
+    if (normal) {
       gl.activeTexture(gl.TEXTURE0);
-      gl.bindTexture(gl.TEXTURE_2D, this.textures.normal);
+      gl.bindTexture(gl.TEXTURE_2D, normal);
       gl.uniform1i(u("u_normal_map"), 0);
       gl.uniform1f(u("u_normal_scale"), 1);
       gl.uniformMatrix3fv(u("u_normal_uv"), false, uvMatrix(s.uvScale));
