@@ -729,3 +729,21 @@ def test_ab_compare_shows_a_kept_option_set_beside_the_current_one_and_swaps(pag
     page.select_option("#compare", "a")
     assert np.array_equal(_flat(page), b)
     assert page.problems == []
+
+
+@pytest.mark.parametrize("tab, words", [("ao", "Ambient occlusion"), ("curvature", "Curvature"),
+                                        ("roughness", "roughness estimate")])
+def test_a_surface_maps_tab_shows_the_map_its_download_holds(page, tab, words):
+    """The AO, curvature and roughness tabs show the server's map of the same relief (what the download holds,
+    as 8-bit grey) fitted into the view; the Export row offers it with its command."""
+    _use_rocks(page)
+    page.click(f"[role=tab][data-view='{tab}']")
+    page.wait_for_function("(w) => document.getElementById('flat_caption').textContent.includes(w)", arg=words,
+                           timeout=30_000)
+    shown = _flat(page)[..., :3]
+    assert shown.std() > 2.0  # a map, not an empty view
+    page.select_option("#map", tab)
+    page.dispatch_event("#map", "change")
+    page.wait_for_function("(t) => document.getElementById('command').value.includes('--' + t + ' ')", arg=tab,
+                           timeout=30_000)
+    assert page.problems == []

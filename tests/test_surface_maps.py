@@ -1,5 +1,6 @@
-"""The maps of the same relief beside the normal map (generate --height/--ao/--curvature), against closed forms:
-the ambient occlusion at the foot of a wall, the curvature of a sphere cap and of a cylinder; and the command's
+"""The maps of the same relief beside the normal map (generate --height/--ao/--curvature/--roughness), against
+closed forms: the ambient occlusion at the foot of a wall, the curvature of a sphere cap and of a cylinder, the
+roughness of a tent-shaped relief; and the command's
 contract (every output checked before the work, all written or none, the studio's download is the command's)."""
 
 from __future__ import annotations
@@ -7,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from normalkit.generate.surface import ambient_occlusion, convexity, curvature_map
+from normalkit.generate.surface import ambient_occlusion, convexity, curvature_map, roughness_map
 from normalkit.io import read_image, write_image
 
 from .conftest import periodic_height
@@ -75,6 +76,36 @@ def test_curvature_of_a_sphere_cap_is_one_over_r_and_of_a_cylinder_half_that():
     assert np.abs(ramp).max() < 1e-9
 
 
+def tent(n: int, period: int, slope: float) -> np.ndarray:
+    """A relief of ridges along y: rises and falls by ``slope`` texel units a texel, ``period`` texels apart."""
+    x = np.arange(n) % period
+    return np.tile(slope * np.minimum(x, period - x), (n, 1))
+
+
+@pytest.mark.parametrize("slope, base", [(0.5, 0.4), (2.0, 0.2), (0.1, 0.0)])
+def test_roughness_of_a_tent_relief_is_the_closed_form(slope, base):
+    """Central differences of a tent are +-slope except at its ridge and its valley (0): over a window many
+    periods wide the mean normal is (0, 0, ((P - 2) / sqrt(1 + s^2) + 2) / P), so r is known, the spread is
+    (1 - r) / r and the roughness (base^4 + 2 (1 - r) / r)^(1/4)."""
+    period, n = 16, 256
+    r = ((period - 2) / np.sqrt(1 + slope * slope) + 2) / period
+    want = (base ** 4 + 2 * (1 - r) / r) ** 0.25
+    got = roughness_map(tent(n, period, slope) / 100, strength=100.0, radius=16.0, base=base)
+    assert np.allclose(got, min(want, 1.0), atol=1e-4), (got.min(), got.max(), want)
+
+
+def test_roughness_is_the_base_on_flat_and_evenly_sloped_ground_and_grows_with_relief():
+    n = 96
+    flat = roughness_map(np.zeros((n, n)), strength=8.0, radius=4.0, base=0.35)
+    assert np.allclose(flat, 0.35, atol=1e-6)
+    ramp = roughness_map(np.tile(np.linspace(0, 1, n), (n, 1)), strength=40.0, radius=4.0, base=0.35, edges="clamp")
+    assert np.allclose(ramp, 0.35, atol=1e-4)  # one slope everywhere: the normals do not spread
+    rough = [float(roughness_map(tent(n, 8, s), strength=1.0, radius=8.0, base=0.35).mean()) for s in (0.1, 0.4, 1.6)]
+    assert 0.35 < rough[0] < rough[1] < rough[2] <= 1.0
+    with pytest.raises(Exception, match="roughness_radius"):
+        roughness_map(np.zeros((4, 4)), strength=1.0, radius=0.0, base=0.5)
+
+
 def test_generate_writes_the_maps_of_the_same_relief(tmp_path):
     """A 16-bit grey source is the height itself: --height writes it back exactly (16-bit) or times the strength
     (texel units, float); the normal map beside the extras is the same bytes as without them."""
@@ -82,6 +113,15 @@ def test_generate_writes_the_maps_of_the_same_relief(tmp_path):
     src = write_image(tmp_path / "h16.png", h)
     assert run("generate", str(src), "-o", str(tmp_path / "alone.png"), "--strength", "6")[0] == 0
     code, _, err = run("generate", str(src), "-o", str(tmp_path / "n.png"), "--strength", "6",
+                       "--height", str(tmp_path / "h.png"), "--ao", str(tmp_path / "ao.png"),
+                       "--curvature", str(tmp_path / "c.exr"), "--ao-radius", "8",
+                       "--roughness", str(tmp_path / "r.png"), "--roughness-radius", "3", "--bits", "16")
+    assert code == 0, err
+    assert (tmp_path / "n.png").read_bytes() != (tmp_path / "alone.png").read_bytes()  # --bits 16 applies to it
+    r = read_image(tmp_path / "r.png").pixels
+    want_r = roughness_map(h / 65535.0, strength=6.0, radius=3.0, base=0.4)
+    assert r.dtype == np.uint16 and np.abs(r.astype(int) - np.round(want_r * 65535)).max() <= 1
+    code, _, err = run("generate", str(src), "-o", str(tmp_path / "n.png"), "--strength", "6", "--force",
                        "--height", str(tmp_path / "h.png"), "--ao", str(tmp_path / "ao.png"),
                        "--curvature", str(tmp_path / "c.exr"), "--ao-radius", "8")
     assert code == 0, err
@@ -106,6 +146,8 @@ def test_generate_writes_the_maps_of_the_same_relief(tmp_path):
     (["--ao", "{t}/missing/ao.png"], "missing/ao.png"),  # the file named
     (["--ao", "{t}/ao.png", "--ao-radius", "0"], "--ao-radius"),
     (["--curvature", "{t}/c.png", "--curvature-radius", "0"], "--curvature-radius"),
+    (["--roughness", "{t}/r.png", "--roughness-base", "1.5"], "--roughness-base"),
+    (["--roughness", "{t}/r.dds"], "--roughness"),
 ])
 def test_a_bad_extra_output_is_refused_before_any_work(tmp_path, extra, word):
     src = write_image(tmp_path / "s.png", np.round(periodic_height(32, seed=1) * 255).astype(np.uint8))
@@ -134,7 +176,7 @@ def test_the_studios_download_of_another_map_is_the_commands_file(tmp_path):
     try:
         with TestClient(create_app(session), base_url="http://127.0.0.1:8765",
                         headers={"X-Normalkit-Token": session.token}) as client:
-            for m, fmt in (("ao", "png"), ("curvature", "tif"), ("height", "png")):
+            for m, fmt in (("ao", "png"), ("curvature", "tif"), ("height", "png"), ("roughness", "png")):
                 q = f"image=i1&map={m}&format={fmt}&strength=11&ao_radius=6&curvature_radius=4"
                 r = client.get(f"/api/download?{q}")
                 assert r.status_code == 200, r.text

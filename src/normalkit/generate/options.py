@@ -34,6 +34,7 @@ _SLIDER = "slider"
 AO_RADIUS = (1, 1024)
 AO_DIRECTIONS = (4, 256)
 CURVATURE_BLUR_MAX = 64.0
+ROUGHNESS_RADIUS_MAX = 256.0
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class GenerateOptions(Options):
                           control={"label": "Dither 8-bit output"})
     bits: int = option(8, "integer output depth", choices=(8, 16), control={"label": "Bits", "panel": "download"})
     compression: int = option(1, "PNG deflate level (0 stores, 1 fast, 9 small)", lo=0, hi=9, metavar="LEVEL")
-    # the maps beside the normal map (--height, --ao, --curvature: generate/surface.py), of the same relief
+    # the maps beside the normal map (--height, --ao, --curvature, --roughness: generate/surface.py), of the same relief
     ao_radius: int = option(16, "ambient occlusion: how far a texel looks for its horizon", lo=AO_RADIUS[0],
                             hi=AO_RADIUS[1],
                             unit="texels", metavar="TEXELS",
@@ -86,6 +87,15 @@ class GenerateOptions(Options):
     curvature_blur: float = option(1.0, "curvature: Gaussian smoothing of the relief first (8-bit terraces)", lo=0,
                                    hi=CURVATURE_BLUR_MAX, unit="texels", metavar="SIGMA",
                                    control={"widget": _SLIDER, "max": 8, "step": 0.1, "label": "Curvature smoothing",
+                                            "panel": "maps"})
+    roughness_radius: float = option(4.0, "roughness: how far the relief's normals are averaged (a Gaussian's "
+                                     "sigma): fine relief within it reads as rough", lo=0, lo_open=True,
+                                     hi=ROUGHNESS_RADIUS_MAX, unit="texels", metavar="SIGMA",
+                                     control={"widget": _SLIDER, "min": 0.5, "max": 32, "step": 0.5,
+                                              "label": "Roughness radius", "panel": "maps"})
+    roughness_base: float = option(0.4, "roughness: the surface's own roughness where the relief is flat", lo=0,
+                                   hi=1, metavar="R",
+                                   control={"widget": _SLIDER, "max": 1, "step": 0.01, "label": "Roughness base",
                                             "panel": "maps"})
 
     @property

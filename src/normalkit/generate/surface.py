@@ -1,4 +1,4 @@
-"""Maps of the same relief beside the normal map: ambient occlusion and curvature of the height field.
+"""Maps of the same relief beside the normal map: ambient occlusion, curvature and roughness of the height field.
 
 The relief is the one the normal map shows: heights in texel units, ``H = strength * h`` with ``h`` the height
 in [0, 1] (the normals are ``(-dH/dx, -dH/dy, 1)`` normalised, derivatives per texel), over a flat base surface
@@ -19,6 +19,15 @@ Curvature (convexity)
     of radius r has c = 1/r everywhere (a cylinder 1/(2r)). Written as
     ``c * radius``: a feature of radius ``radius`` texels is +1 (white in an integer file, where
     0.5 + 0.5 * clip(c * radius, -1, 1) is stored: mid-grey is flat), a float file keeps it unclipped.
+
+Roughness (an estimate from the relief)
+    How rough the surface looks where its relief varies within ``radius`` texels, as Toksvig (2005) reads a
+    filtered normal map: the unit normals ``n = (-Hx, -Hy, 1) / |.|`` (central differences) averaged over a
+    Gaussian window of sigma ``radius``, ``r = |mean n|``; the spread of the normals is ``s2 = (1 - r) / r``,
+    and a GGX/Beckmann lobe whose slopes vary by ``alpha^2 / 2`` per axis takes it on as
+    ``alpha^2 = base^4 + 2 s2`` (the same sum as Tokuyoshi & Kaplanyan's specular anti-aliasing). Written as
+    glTF's perceptual roughness ``sqrt(alpha)``, clipped to 1: flat or evenly sloped ground is ``base``, a
+    patch of fine relief rougher. The closed form for a tent-shaped relief is in tests/test_surface_maps.py.
 """
 
 from __future__ import annotations
@@ -30,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NormalkitError
-from .options import AO_DIRECTIONS, AO_RADIUS, CURVATURE_BLUR_MAX
+from .options import AO_DIRECTIONS, AO_RADIUS, CURVATURE_BLUR_MAX, ROUGHNESS_RADIUS_MAX
 
 
 @numba.njit(inline="always", cache=True)
@@ -136,3 +145,25 @@ def curvature_map(height: NDArray, *, strength: float, radius: float, blur: floa
 
         h = gaussian_filter(h, blur, mode="wrap" if edges == "wrap" else "reflect")
     return (convexity(h, strength=strength, edges=edges) * np.float32(radius)).astype(np.float32)
+
+
+def roughness_map(height: NDArray, *, strength: float, radius: float, base: float, edges: str = "wrap") -> NDArray:
+    """Perceptual roughness of the relief ``strength * height`` seen over a Gaussian window of sigma ``radius``
+    texels, over a surface of roughness ``base`` (module doc), in [0, 1]."""
+    if not (math.isfinite(radius) and 0 < radius <= ROUGHNESS_RADIUS_MAX):
+        raise NormalkitError(f"roughness_radius: expected a sigma in (0, {ROUGHNESS_RADIUS_MAX:g}] texels, got "
+                             f"{radius!r}", option="roughness_radius")
+    if not (math.isfinite(base) and 0 <= base <= 1):
+        raise NormalkitError(f"roughness_base: expected a roughness in [0, 1], got {base!r}", option="roughness_base")
+    from scipy.ndimage import gaussian_filter
+
+    wrap = edges == "wrap"
+    h = np.asarray(height, np.float64) * float(strength)
+    hx, _ = _diff(h, 1, wrap)
+    hy, _ = _diff(h, 0, wrap)
+    inv = 1.0 / np.sqrt(1.0 + hx * hx + hy * hy)
+    mode = "wrap" if wrap else "reflect"
+    mean = [gaussian_filter(c, radius, mode=mode) for c in (-hx * inv, -hy * inv, inv)]
+    r = np.clip(np.sqrt(mean[0] ** 2 + mean[1] ** 2 + mean[2] ** 2), 1e-6, 1.0)
+    alpha2 = float(base) ** 4 + 2.0 * (1.0 - r) / r
+    return np.clip(alpha2 ** 0.25, 0.0, 1.0).astype(np.float32)

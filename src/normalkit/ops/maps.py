@@ -151,6 +151,8 @@ SURFACE_MAPS = {
     "height": "the height the map is made from: 16-bit [0, 1] (.png/.tif), texel units (.exr/.npy)",
     "ao": "ambient occlusion of the same relief (horizon-based; --ao-radius, --ao-directions): 1 is open sky",
     "curvature": "convexity of the same relief: mid-grey flat, white a bump of --curvature-radius texels",
+    "roughness": "a roughness estimate of the same relief (glTF's perceptual roughness: --roughness-base where "
+                 "flat, rougher where it varies within --roughness-radius texels)",
 }
 
 
@@ -193,7 +195,7 @@ def _surface_pixels(name: str, suffix: str, unit_height: Any, options: GenerateO
     """One extra map's pixels for its file type, and the metadata that says how to read them."""
     import numpy as np
 
-    from ..generate.surface import ambient_occlusion, curvature_map
+    from ..generate.surface import ambient_occlusion, curvature_map, roughness_map
 
     o = options
     floats = suffix in (".exr", ".npy")
@@ -206,6 +208,11 @@ def _surface_pixels(name: str, suffix: str, unit_height: Any, options: GenerateO
         value = ambient_occlusion(unit_height, strength=o.strength, radius=o.ao_radius, directions=o.ao_directions,
                                   edges=o.edges)
         meta = {"normalkit:ao": f"radius {o.ao_radius} texels, {o.ao_directions} directions, 1 = open sky"}
+    elif name == "roughness":
+        value = roughness_map(unit_height, strength=o.strength, radius=o.roughness_radius, base=o.roughness_base,
+                              edges=o.edges)
+        meta = {"normalkit:roughness": f"perceptual roughness (alpha = value^2), base {o.roughness_base:g}, "
+                                       f"normals averaged over sigma {o.roughness_radius:g} texels"}
     else:
         c = curvature_map(unit_height, strength=o.strength, radius=o.curvature_radius, blur=o.curvature_blur,
                           edges=o.edges)

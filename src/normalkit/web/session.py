@@ -144,7 +144,7 @@ class Session:
 
 # ---------------------------------------------------------------- maps, as the command makes them
 #: What a download can hold: the normal map, or one of the maps ``generate`` writes beside it
-MAPS = ("normal", "height", "ao", "curvature")
+MAPS = ("normal", "height", "ao", "curvature", "roughness")
 
 
 def _names(entry: Entry, fmt: str, map_: str) -> tuple[str, str]:

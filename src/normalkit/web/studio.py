@@ -68,6 +68,8 @@ def map_cost(shape: tuple[int, ...], options: Any, max_size: int | None = None,
         taps += 12 * options.ao_radius * options.ao_directions
     elif surface in ("height", "curvature"):
         taps += 40
+    elif surface == "roughness":  # three Gaussians of the normals' components
+        taps += 40 + 3 * gaussian(options.roughness_radius)
     extra = 0 if surface == "normal" else 24  # the float64 relief the surface maps are made from
     if options.seamless:  # the height and its three shifted copies, in float64
         extra += 40

@@ -14,7 +14,7 @@ const CLIENT = Math.random().toString(36).slice(2, 12);  // this page's own sequ
 let inflight = null;    // AbortController of the newest map request
 let mapImage = null;    // ImageBitmap of the current map (full resolution)
 let heightImage = null;
-const surfaces = { ao: null, curvature: null };  // the AO and curvature views' images (made for their tab)
+const surfaces = { ao: null, curvature: null, roughness: null };  // the AO, curvature and roughness views' images (made for their tab)
 let textureStale = true;  // the GL texture is made from mapImage when a GL view draws (not on every 2D change)
 let albedoImage = null;
 const baked = {};         // normalkit studio --bake: the bake's maps by name (ImageBitmaps, fetched when shown)
@@ -315,7 +315,7 @@ async function refresh(extra = {}) {
       const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
       heightImage = await bitmap(h);
     }
-    surfaces.ao = surfaces.curvature = null;  // made again when their tab shows
+    for (const k in surfaces) surfaces[k] = null;  // made again when their tab shows
     if (view in surfaces && !reduced) {
       const r2 = await api("/api/surface.png?" + query({ map: view }), { signal: ctl.signal });
       surfaces[view] = await bitmap(r2);
@@ -394,6 +394,7 @@ function draw2d() {
   const what = { map: "The normal map as stored (RGB = XYZ · 0.5 + 0.5)", height: "The height the map is made from",
                  ao: "Ambient occlusion of the same relief (white: the whole sky seen)",
                  curvature: "Curvature of the same relief (mid-grey flat, light bumps, dark hollows)",
+                 roughness: "A roughness estimate of the same relief (black smooth, white rough; the base where flat)",
                  tile: "The map tiled 3×3: seams show where the edges do not match",
                  baked: `The bake's ${$("baked_map").value.replace("_", " ")} map (normalkit bake; 8-bit to look at)` }[view];
   $("flat_caption").textContent = `${what}; ${iw}×${ih} texels` + (iw !== img.width ? ` (a ${img.width}×${img.height} preview while the control moves).` : ".")
