@@ -187,6 +187,45 @@ def test_check_and_meshes(client, tmp_path):
     assert r.status_code == 400 and "texture coordinates" in r.json()["error"]
 
 
+def _stored_image(doc, texture: int) -> bytes:
+    """The bytes a GLB stores for a texture's image (pygltflib, not normalkit's reader)."""
+    view = doc.bufferViews[doc.images[doc.textures[texture].source].bufferView]
+    return doc.binary_blob()[view.byteOffset or 0:(view.byteOffset or 0) + view.byteLength]
+
+
+@pytest.mark.parametrize("name", ["NormalTangentMirrorTest.glb", "DamagedHelmet.glb", "SheenChair.glb"])
+def test_a_models_own_materials_come_with_its_images_as_stored(client, asset, name):
+    """POST /api/mesh sends the model's parts (index ranges by material), each material's glTF factors and the
+    images its slots read, as the file stores them: compared with the GLB read by pygltflib."""
+    import base64
+
+    import pygltflib
+
+    path = asset(name)
+    r = post(client, f"/api/mesh?name={name}", path.read_bytes())
+    assert r.status_code == 200, r.text
+    m = r.json()
+    doc = pygltflib.GLTF2().load(str(path))
+    assert len(m["materials"]) == len(doc.materials)
+    assert sum(q["count"] for q in m["parts"]) == 3 * m["triangles"]
+    assert [q["first"] for q in m["parts"]] == list(np.cumsum([0] + [q["count"] for q in m["parts"]][:-1]))
+    used = {q["material"] for q in m["parts"]}
+    assert None not in used and len(used) == len({p.material for mesh in doc.meshes for p in mesh.primitives})
+    slots = {"base": lambda g: g.pbrMetallicRoughness.baseColorTexture, "normal": lambda g: g.normalTexture,
+             "metallic_roughness": lambda g: g.pbrMetallicRoughness.metallicRoughnessTexture,
+             "occlusion": lambda g: g.occlusionTexture, "emissive": lambda g: g.emissiveTexture}
+    for ours, theirs in zip(m["materials"], doc.materials, strict=True):
+        assert np.allclose(ours["base_color"], theirs.pbrMetallicRoughness.baseColorFactor or [1, 1, 1, 1])
+        assert np.isclose(ours["roughness"], 1.0 if theirs.pbrMetallicRoughness.roughnessFactor is None
+                          else theirs.pbrMetallicRoughness.roughnessFactor)
+        for slot, get in slots.items():
+            ref = get(theirs)
+            k = ours["textures"][slot]
+            assert (k is None) == (ref is None), slot
+            if ref is not None:
+                assert base64.b64decode(m["images"][k]["data"]) == _stored_image(doc, ref.index), slot
+
+
 def test_cli_studio_refuses_a_bad_image_before_serving(tmp_path):
     """(A port in use: tests/test_hardening.py.)"""
     bad = tmp_path / "bad.png"
@@ -355,15 +394,16 @@ def _mesh(payload):
                 tangents=arr("tangent", "<f4", 4), faces=arr("index", "<u4", 3).astype(np.int64), material=0)
 
 
-def _moderngl_frame(session, mesh, *, pbr: dict | None = None, **options: bool) -> np.ndarray:
-    """The same scene through `normalkit render`'s renderer: the mesh the page drew, its textures, camera, light."""
+def _moderngl_frame(session, mesh, *, pbr: dict | None = None, scene=None, nmap=None, **options: bool) -> np.ndarray:
+    """The same scene through `normalkit render`'s renderer: the mesh the page drew, its textures, camera, light
+    (``scene``: a scene of its own instead, the mesh and the generated map left out)."""
     pytest.importorskip("moderngl")
     from normalkit.render import Camera, Light, Renderer, RenderSettings
     from normalkit.scene import ImageData, Instance, Material, Scene, TextureRef
     from normalkit.web.session import normals
 
     entry = session.images["i2"]
-    nmap = normals(entry)  # the default options
+    nmap = normals(entry) if nmap is None else nmap  # the default options
     albedo = entry.pixels[..., :3]
     a, e = np.radians(20), np.radians(15)
     eye = (3.4 * np.sin(a) * np.cos(e), 3.4 * np.sin(e), 3.4 * np.cos(a) * np.cos(e))
@@ -371,8 +411,9 @@ def _moderngl_frame(session, mesh, *, pbr: dict | None = None, **options: bool) 
     light = (np.sin(la) * np.cos(le), np.sin(le), np.cos(la) * np.cos(le))
     uv = TextureRef(0, uv_scale=(2.0, 2.0))
     mat = Material(base_color_texture=uv, normal_texture=TextureRef(1, uv_scale=(2.0, 2.0)), **(pbr or {}))
-    scene = Scene(instances=[Instance(mesh, np.eye(4))], materials=[mat],
-                  images=[ImageData(b"", "", "albedo", albedo), ImageData(b"", "", "normal", nmap)])
+    if scene is None:
+        scene = Scene(instances=[Instance(mesh, np.eye(4))], materials=[mat],
+                      images=[ImageData(b"", "", "albedo", albedo), ImageData(b"", "", "normal", nmap)])
     settings = RenderSettings(size=(320, 240), camera=Camera(eye=eye, target=(0, 0, 0), fov=40.0),
                               lights=[Light(vector=light)], samples=1)
     if pbr is not None:  # the studio's PBR view: its slider's 1 is the default key light, the studio environment
@@ -459,6 +500,66 @@ def test_with_mirrored_uvs_ignoring_w_fails_the_check(page, server, tmp_path):
     assert covered > 0.2 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
     covered, mean, within = _compare(ref, _browser_frame(page, ignoreW=True))
     assert mean > 2.0 or within < 0.99, (mean, within)
+
+
+def test_a_loaded_model_is_drawn_with_its_own_materials_as_normalkit_render_draws_it(page, server, asset):
+    """Materials "the model's own": each part with its file's material (base colour, normal map with its scale,
+    metallic-roughness, occlusion, emission), the same picture as normalkit's renderer given the view's mesh
+    and the file's materials and images; "the model's, with the generated normal map" differs from both."""
+    from normalkit.io import load_scene
+    from normalkit.scene import Instance
+
+    path = asset("NormalTangentMirrorTest.glb")
+    _use_rocks(page)
+    page.set_input_files("#mesh_file", str(path))
+    page.wait_for_function("document.getElementById('message').textContent.includes('material(s)')", timeout=60_000)
+    assert page.is_enabled("#materials")
+    payload = page.evaluate("window.studio.model()")
+    mesh = _mesh(payload)
+    scene = load_scene(path)
+    scene.lights = []
+    scene.instances = [Instance(mesh.with_(faces=mesh.faces[q["first"] // 3:(q["first"] + q["count"]) // 3],
+                                           material=q["material"]), np.eye(4)) for q in payload["parts"]]
+    ref = _moderngl_frame(server[1], None, pbr={}, scene=scene)
+    page.select_option("#materials", "own")
+    own = _browser_frame(page, lighting="pbr")
+    covered, mean, within = _compare(ref, own)  # mean 0.61; the asset's fine maps are minified here, and where
+    # llvmpipe and SwiftShader pick other mip levels a highlight speckles (1 % of the pixels beyond 8 steps)
+    assert covered > 0.1 and mean <= 1.0 and within >= 0.98, (covered, mean, within)
+    page.select_option("#materials", "generated")
+    assert _compare(ref, _browser_frame(page, lighting="pbr"))[1] > 4.0  # the generated map and the image's colour
+    page.select_option("#materials", "own-generated")
+    mixed = _browser_frame(page, lighting="pbr")
+    assert _compare(own, mixed)[1] > 1.0  # its own colours, another normal map
+    assert "materials:" in page.inner_text("#gl_caption") and page.problems == []
+
+
+def test_a_checked_map_file_is_shown_in_3d_as_convert_reads_it(page, server, tmp_path):
+    """Check a map, Show it in 3D: a DirectX TGA (which the browser cannot decode) is drawn as its OpenGL
+    version, the same picture as normalkit's renderer with that map; and back to the generated map."""
+    from normalkit.generate import normals_from_height
+
+    dx = normals_from_height(periodic_height(128, seed=11), strength=12, y="directx", bits=8)
+    f = write_image(tmp_path / "theirs.tga", dx)
+    _use_rocks(page)
+    page.click("[role=tab][data-view='3d']")
+    page.set_input_files("#check_file", str(f))
+    page.wait_for_function("!document.getElementById('show_checked').disabled", timeout=30_000)
+    page.select_option("#conv_from", "directx")
+    page.click("#show_checked")
+    page.wait_for_function("document.getElementById('message').textContent.includes('shows theirs.tga')",
+                           timeout=30_000)
+    sphere = _mesh(page.evaluate(f"fetch('/api/mesh/sphere', {TOKEN_HEADERS}).then(r => r.json())"))
+    gl = dx.copy()
+    gl[..., 1] = 255 - gl[..., 1]  # the same map in OpenGL's convention, flipped here
+    ref = _moderngl_frame(server[1], sphere, nmap=gl)
+    covered, mean, within = _compare(ref, _browser_frame(page))
+    assert covered > 0.3 and mean <= 2.0 and within >= 0.99, (covered, mean, within)
+    assert "normal map: theirs.tga" in page.inner_text("#gl_caption")
+    page.click("#show_checked")  # back to the generated map
+    page.wait_for_function("document.getElementById('message').textContent.includes('generated map')", timeout=30_000)
+    assert _compare(ref, _browser_frame(page))[1] > 2.0
+    assert page.problems == []
 
 
 @pytest.mark.parametrize("control, action, word", [

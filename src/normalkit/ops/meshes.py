@@ -213,13 +213,15 @@ def _image_of(ref: Any) -> int | None:
     return None if ref is None else ref.image
 
 
-def scene_parts(path: PathLike, what: str, *, looks: bool = False) -> tuple[list[Any], list[str], list[Any]]:
+def scene_parts(path: PathLike, what: str, *, looks: bool = False,
+                scene: Any = None) -> tuple[list[Any], list[str], list[Any]]:
     """The primitives of a mesh file in world space, each named by its node (else its mesh), the names of their
     materials, and with ``looks`` each one's :class:`~normalkit.bake.maps.Look` (its textures decoded; else
-    None): the parts of a bake (their UV set 0, which they share)."""
+    None): the parts of a bake (their UV set 0, which they share). ``scene``: the file's scene, if loaded."""
     from ..io import load_scene
 
-    scene = load_scene(path)
+    if scene is None:
+        scene = load_scene(path)
     with naming(str(path)):
         meshes = [inst.mesh.transformed(inst.world).with_(name=inst.name or inst.mesh.name or Path(path).stem)
                   for inst in scene.instances]

@@ -64,11 +64,12 @@ def mesh(name: str):
 
 @router.post("/api/mesh")
 async def user_mesh(request: Request, name: str = "model.glb"):
-    """The user's glTF/GLB/OBJ, all primitives merged in world space, tangents as ``normalkit tangents``."""
+    """The user's model (glTF/GLB/OBJ/PLY/FBX/USD), all primitives merged in world space, tangents as
+    ``normalkit tangents``, with its parts and materials (normalkit.web.model)."""
     import tempfile
     from pathlib import Path
 
-    from ...ops.meshes import scene_mesh
+    from ..model import model_payload
 
     data = await read_body(request)
     safe = S.safe_name(name)
@@ -76,10 +77,9 @@ async def user_mesh(request: Request, name: str = "model.glb"):
         path = Path(tmp) / safe
         path.write_bytes(data)
         try:
-            m = scene_mesh(str(path), "model")
+            return model_payload(path, safe)
         except NormalkitError as exc:
             raise NormalkitError(str(exc).replace(str(path), safe)) from None
-    return view_payload(m, safe)
 
 
 def view_payload(m, name: str) -> dict:

@@ -430,7 +430,7 @@ function settings() {
   const uv = Number($("uv_scale").value) || 1;
   return { eye, target: t, fov: camera.fov, lights: [{ position: [...lightVector(), 0], color: [k, k, k] }],
            ambient: 0.05, specular: Number($("specular").value), shininess: 48, shading: $("shading").value,
-           frame: $("frame").value, debug: $("debug").value, uvScale: [uv, uv], yFlip: $("y").value === "directx",
+           frame: $("frame").value, debug: $("debug").value, uvScale: [uv, uv], yFlip: !fileMap && $("y").value === "directx",
            ignoreW: $("ignore_w").checked, lighting: $("lighting").value, metallic: Number($("metallic").value),
            roughness: Number($("roughness").value), energyCompensation: $("energy").checked,
            specularAa: $("specular_aa").checked,
@@ -444,7 +444,10 @@ async function draw() {
 
 async function draw3d() {
   if (!viewer || !viewer.mesh) return;
-  if (textureStale && mapImage && !bakeActive) { viewer.setTexture("normal", mapImage); textureStale = false; }
+  if (textureStale && (fileMap || mapImage) && !bakeActive) {
+    viewer.setTexture("normal", fileMap ? fileMap.image : mapImage);
+    textureStale = false;
+  }
   if (compareA.image && !viewer.textures.normalA) viewer.setTexture("normalA", compareA.image);  // kept before 3D opened
   if (albedoFor !== $("image").value && !bakeActive) await loadAlbedo();
   const c = $("gl");
@@ -471,10 +474,14 @@ async function draw3d() {
     }
     $("gl_caption").textContent = `${viewer.mesh.name}:` + compareCaption(compareMode());
   } else {
-    await viewer.draw(s);
-    const lit = s.lighting === "pbr" ? `PBR (metallic ${s.metallic}, roughness ${s.roughness}, studio environment)` : "Blinn-Phong";
+    const parts = ownParts();
+    await viewer.draw(parts ? { ...s, parts } : s);
+    const factors = parts ? "the materials' own factors" : `metallic ${s.metallic}, roughness ${s.roughness}`;
+    const lit = s.lighting === "pbr" ? `PBR (${factors}, studio environment)` : "Blinn-Phong";
     $("gl_caption").textContent = `${viewer.mesh.name}: ${viewer.mesh.triangles} triangles, ${lit}, ${s.shading}, frame ${s.frame}` +
-      (s.debug ? `, showing ${$("debug").selectedOptions[0].textContent}` : "") + (s.ignoreW ? ", w ignored" : "");
+      (s.debug ? `, showing ${$("debug").selectedOptions[0].textContent}` : "") + (s.ignoreW ? ", w ignored" : "") +
+      (parts ? `, materials: ${$("materials").selectedOptions[0].textContent}` : "") +
+      (fileMap ? `, normal map: ${fileMap.name}` : "");
   }
   document.body.dataset.drawn = String(Number(document.body.dataset.drawn || 0) + 1);
 }
@@ -483,9 +490,56 @@ function lightingControls() {  // the sliders that mean something for the chosen
   const pbr = $("lighting").value === "pbr";
   $("specular").disabled = pbr;
   $("metallic").disabled = $("roughness").disabled = $("energy").disabled = $("specular_aa").disabled = !pbr;
+  const own = !$("materials").disabled && $("materials").value !== "generated";  // a model's own factors and UVs
+  if (own) $("metallic").disabled = $("roughness").disabled = true;
+  $("uv_scale").disabled = own;
 }
 
 let userMesh = null;  // the user's model (its payload), listed in the Mesh dropdown once loaded
+let modelParts = null;  // its parts, each with its material's factors and GL textures ("the model's own")
+let modelTextures = [];
+
+function bytesOf(b64) {
+  const bin = atob(b64);
+  const out = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
+  return out;
+}
+
+// The model's materials as the 3D view draws them: the file's images decoded by the browser (as stored: PNG
+// or JPEG; the server re-encodes others as PNG), colour textures sRGB, data textures linear, as `render` reads
+// them. Parts without a material get glTF's default (white, metallic 1, roughness 1).
+async function modelMaterials(payload) {
+  for (const tx of modelTextures) viewer.gl.deleteTexture(tx);
+  modelTextures = [];
+  if (!payload.parts || !payload.materials) return null;
+  const images = await Promise.all((payload.images || []).map((im) => im && createImageBitmap(
+    new Blob([bytesOf(im.data)], { type: im.mime }), { colorSpaceConversion: "none", premultiplyAlpha: "none" })));
+  const made = new Map();
+  const tex = (i, srgb) => {
+    if (i === null || i === undefined || !images[i]) return null;
+    const key = `${i}:${srgb}`;
+    if (!made.has(key)) { const tx = viewer.makeTexture(images[i], srgb); made.set(key, tx); modelTextures.push(tx); }
+    return made.get(key);
+  };
+  const mats = payload.materials.map((m) => ({
+    baseColor: m.base_color, metallic: m.metallic, roughness: m.roughness, normalScale: m.normal_scale,
+    occlusionStrength: m.occlusion_strength, emissive: m.emissive, alphaMode: m.alpha_mode, alphaCutoff: m.alpha_cutoff,
+    doubleSided: m.double_sided,
+    textures: { base: tex(m.textures.base, true), normal: tex(m.textures.normal, false),
+                metallicRoughness: tex(m.textures.metallic_roughness, false), occlusion: tex(m.textures.occlusion, false),
+                emissive: tex(m.textures.emissive, true) } }));
+  const fallback = { baseColor: [1, 1, 1, 1], metallic: 1, roughness: 1, textures: {} };
+  return payload.parts.map((q) => ({ first: q.first, count: q.count, material: q.material === null ? fallback : mats[q.material] }));
+}
+
+function ownParts() {  // the parts to draw for the Materials choice, or null (the generated map on the whole mesh)
+  const mode = $("materials").value;
+  if (mode === "generated" || !modelParts || $("mesh").value !== "user" || bakeActive) return null;
+  if (mode === "own") return modelParts;
+  return modelParts.map((q) => ({ ...q, material: { ...q.material, normalScale: 1,
+                                                    textures: { ...q.material.textures, normal: viewer.textures.normal } } }));
+}
 
 async function loadMesh(name) {
   const wasBake = bakeActive;
@@ -498,6 +552,8 @@ async function loadMesh(name) {
     $("uv_scale").value = "1";
   } else if (name === "user" && userMesh) viewer.setMesh(userMesh);
   else viewer.setMesh(await (await api(`/api/mesh/${name === "bake" ? "sphere" : name}`)).json());
+  $("materials").disabled = !(name === "user" && modelParts);
+  lightingControls();
   await draw();
 }
 
@@ -563,9 +619,35 @@ async function convert() {
   } catch (e) { say(e.message, true); }
 }
 
+let fileMap = null;  // an existing normal map the 3D view shows instead of the generated one: {name, image}
+
+async function showChecked() {  // the checked map in the 3D view (as `convert --to opengl` writes it), or back
+  if (fileMap) {
+    fileMap = null;
+    textureStale = true;
+    $("show_checked").textContent = "Show it in 3D";
+    say("the 3D view shows the generated map");
+    return draw();
+  }
+  if (!checked) return;
+  const q = new URLSearchParams({ name: checked.name, to: "opengl", bits: "8" });
+  if ($("conv_from").value) q.set("source_y", $("conv_from").value);
+  try {
+    busy(+1);
+    const r = await api("/api/convert?" + q, { method: "POST", body: checked, headers: { "X-Normalkit-Token": TOKEN } });
+    fileMap = { name: checked.name, image: await bitmap(r) };
+    textureStale = true;
+    $("show_checked").textContent = "Show the generated map";
+    if (view !== "3d") await setView("3d"); else await draw();
+    const warning = r.headers.get("x-normalkit-warning");
+    say(`the 3D view shows ${checked.name}, read as ${$("conv_from").value || "its tag, else opengl"}` +
+        (warning ? `; warning: ${warning}` : ""), !!warning);
+  } catch (e) { say(e.message, true); } finally { busy(-1); }
+}
+
 async function check(file) {
   checked = file;
-  $("convert").disabled = false;
+  $("convert").disabled = $("show_checked").disabled = false;
   try {
     const r = await api("/api/check?" + new URLSearchParams({ name: file.name }),
                         { method: "POST", body: file, headers: { "X-Normalkit-Token": TOKEN } });
@@ -597,6 +679,7 @@ function wire() {
   }
   $("reset").addEventListener("click", () => { resetOptions(); record(); refresh(); });
   $("keep_a").addEventListener("click", keepA);
+  $("show_checked").addEventListener("click", showChecked);
   $("swap_ab").addEventListener("click", swapAB);
   $("compare").addEventListener("input", () => draw());
   document.addEventListener("keydown", (e) => {
@@ -627,8 +710,9 @@ function wire() {
   });
   for (const b of document.querySelectorAll('[role="tab"]')) b.addEventListener("click", () => setView(b.dataset.view));
   for (const id of ["shading", "frame", "debug", "uv_scale", "elevation", "azimuth", "intensity", "specular",
-                    "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy", "specular_aa"]) $(id).addEventListener("input", () => draw());
+                    "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy", "specular_aa", "materials"]) $(id).addEventListener("input", () => draw());
   $("lighting").addEventListener("input", lightingControls);
+  $("materials").addEventListener("input", lightingControls);
   $("mesh").addEventListener("change", () => loadMesh($("mesh").value));
   $("baked_map").addEventListener("change", () => bakedImage($("baked_map").value).then(draw2d).catch((e) => showError(e)));
   $("mesh_file").addEventListener("change", async () => {
@@ -639,14 +723,17 @@ function wire() {
       const r = await api("/api/mesh?" + new URLSearchParams({ name: f.name }),
                           { method: "POST", body: f, headers: { "X-Normalkit-Token": TOKEN } });
       userMesh = await r.json();
+      modelParts = await modelMaterials(userMesh);
       let opt = [...$("mesh").options].find((o) => o.value === "user");
       if (!opt) { opt = make("option", { value: "user" }); $("mesh").append(opt); }
       opt.textContent = `${f.name} (your model)`;
       $("mesh").value = "user";
       if (view !== "3d") await setView("3d");
       await loadMesh("user");
-      say(userMesh.tangents === "file" ? `${f.name}: its own tangents (from the file)`
-        : `${f.name}: tangents by MikkTSpace, as normalkit tangents computes them`);
+      const notes = (userMesh.notes || []).map((n) => `; ${n}`).join("");
+      say((userMesh.tangents === "file" ? `${f.name}: its own tangents (from the file)`
+        : `${f.name}: tangents by MikkTSpace, as normalkit tangents computes them`) +
+          `; ${userMesh.materials.length} material(s): choose Materials to see them` + notes);
     } catch (e) { say(e.message, true); } finally { busy(-1); }
   });
   $("format").addEventListener("input", () => { formatBits(); updateCommand(); });
@@ -757,7 +844,7 @@ async function download() {
 }
 
 // For tests and for the curious: the camera, the settings of a frame, and a way to draw one.
-window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh, undo, redo };
+window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh, undo, redo, model: () => userMesh };
 
 async function main() {
   await loadState();

@@ -167,19 +167,23 @@ export class Viewer {
   // Renderer._upload: mipmapped RGBA, REPEAT, LINEAR_MIPMAP_LINEAR; colour as SRGB8_ALPHA8 (the GPU linearises
   // when sampling), the normal map as UNORM8 (samples exactly c / 255).
   setTexture(kind, image) {
+    if (this.textures[kind]) this.gl.deleteTexture(this.textures[kind]);
+    this.textures[kind] = this.makeTexture(image, kind === "base");
+  }
+
+  makeTexture(image, srgb) {  // a texture of its own (a loaded model's material textures)
     const gl = this.gl;
-    if (this.textures[kind]) gl.deleteTexture(this.textures[kind]);
     const t = gl.createTexture();
     gl.bindTexture(gl.TEXTURE_2D, t);
     gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
     gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
-    gl.texImage2D(gl.TEXTURE_2D, 0, kind === "base" ? gl.SRGB8_ALPHA8 : gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, image);
+    gl.texImage2D(gl.TEXTURE_2D, 0, srgb ? gl.SRGB8_ALPHA8 : gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, image);
     gl.generateMipmap(gl.TEXTURE_2D);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.REPEAT);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.REPEAT);
-    this.textures[kind] = t;
+    return t;
   }
 
   // The PBR path's environment (GET /api/environment): Renderer._environment and _brdf_lut, as half floats.
@@ -209,25 +213,12 @@ export class Viewer {
 
   // One frame. s: {eye, target, fov, lights: [{position: [x,y,z,w], color: [r,g,b]}], ambient, specular,
   // shininess, shading, frame, debug, uvScale, yFlip, ignoreW, scissor: [x0, x1] in [0, 1] (optional),
-  // lighting: "phong" | "pbr", metallic, roughness (pbr: the studio environment, neutral tone mapping)}
+  // lighting: "phong" | "pbr", metallic, roughness (pbr: the studio environment, neutral tone mapping),
+  // parts (optional): [{first, count, material}] drawn each with its own material (a loaded model's, see
+  // modelMaterial), else the whole mesh with the generated map, the image's colour and the sliders' factors}
   async draw(s, { clear = true } = {}) {
     const gl = this.gl;
     if (!this.mesh) return;
-    const defines = [];
-    const mapped = s.shading === "normal-mapped" || s.shading === "world-space";
-    if (mapped && this.textures.normal) defines.push("HAS_NORMAL_MAP");
-    if (this.textures.base && !s.debug) defines.push("HAS_BASE_COLOR_MAP");
-    if (s.frame === "orthonormal") defines.push("FRAME_ORTHONORMAL");
-    if (s.shading !== "normal-mapped") defines.push("NORMALS_" + s.shading.toUpperCase().replace("-", "_"));
-    if (s.debug) defines.push(s.debug, "AOV_AS_COLOR");
-    const pbr = s.lighting === "pbr" && !s.debug;
-    if (pbr) {
-      defines.push("LIGHTING_PBR", "TONEMAP_NEUTRAL");
-      if (this.environment) defines.push("HAS_ENVIRONMENT");
-      if (this.environment && s.energyCompensation) defines.push("ENERGY_COMPENSATION");  // the LUT is bound
-      if (s.specularAa) defines.push("SPECULAR_AA");
-    }
-    const p = await this.program(defines);
     const w = this.canvas.width, h = this.canvas.height;
     gl.viewport(0, 0, w, h);
     gl.disable(gl.SCISSOR_TEST);
@@ -241,9 +232,43 @@ export class Viewer {
       gl.scissor(x0, 0, Math.max(0, x1 - x0), h);
     }
     gl.enable(gl.DEPTH_TEST);
-    gl.enable(gl.CULL_FACE);
     gl.frontFace(gl.CCW);
+    gl.bindVertexArray(this.mesh.vao);
+    const studio = { baseColor: [1, 1, 1, 1], metallic: s.metallic ?? 0, roughness: s.roughness ?? 0.5,
+                     textures: { normal: this.textures[s.normalSlot || "normal"], base: this.textures.base },
+                     uv: uvMatrix(s.uvScale) };  // the A/B compare's A lives in its own slot
+    for (const part of s.parts || [{ first: 0, count: this.mesh.count, material: studio }]) {
+      await this.drawPart(s, part.material, part.first, part.count);
+    }
+    gl.bindVertexArray(null);
+  }
+
+  async drawPart(s, m, first, count) {
+    const gl = this.gl;
+    const defines = [];
+    const mapped = s.shading === "normal-mapped" || s.shading === "world-space";
+    const tex = m.textures;
+    if (mapped && tex.normal) defines.push("HAS_NORMAL_MAP");
+    if (tex.base && !s.debug) defines.push("HAS_BASE_COLOR_MAP");
+    if (s.frame === "orthonormal") defines.push("FRAME_ORTHONORMAL");
+    if (s.shading !== "normal-mapped") defines.push("NORMALS_" + s.shading.toUpperCase().replace("-", "_"));
+    if (s.debug) defines.push(s.debug, "AOV_AS_COLOR");
+    const pbr = s.lighting === "pbr" && !s.debug;
+    if (pbr) {
+      defines.push("LIGHTING_PBR", "TONEMAP_NEUTRAL");
+      if (this.environment) defines.push("HAS_ENVIRONMENT");
+      if (this.environment && s.energyCompensation) defines.push("ENERGY_COMPENSATION");  // the LUT is bound
+      if (s.specularAa) defines.push("SPECULAR_AA");
+      if (tex.metallicRoughness) defines.push("HAS_METALLIC_ROUGHNESS_MAP");
+      if (tex.occlusion && this.environment) defines.push("HAS_OCCLUSION_MAP");
+    }
+    if (tex.emissive && !s.debug) defines.push("HAS_EMISSIVE_MAP");
+    if (m.alphaMode === "MASK") defines.push("ALPHA_MASK");
+    if (m.doubleSided) defines.push("DOUBLE_SIDED");
+    if (m.doubleSided) gl.disable(gl.CULL_FACE); else gl.enable(gl.CULL_FACE);
+    const p = await this.program(defines);
     gl.useProgram(p);
+    const w = this.canvas.width, h = this.canvas.height;
     const dist = Math.hypot(...sub(s.eye, s.target));
     const near = Math.max(dist * 0.01, 1e-4), far = dist * 10 + 10;  // Camera.matrices
     const view = lookAt(s.eye, s.target);
@@ -255,15 +280,18 @@ export class Viewer {
     gl.uniformMatrix4fv(u("u_view_projection"), false, vp);
     gl.uniform1f(u("u_det_sign"), 1);
     gl.uniform3fv(u("u_eye"), s.eye);
-    gl.uniform4fv(u("u_base_color"), [1, 1, 1, 1]);
+    gl.uniform4fv(u("u_base_color"), m.baseColor);
     gl.uniform1f(u("u_normal_y_sign"), s.yFlip ? -1 : 1);
     gl.uniform1f(u("u_handedness_use"), s.ignoreW ? 0 : 1);
     gl.uniform3fv(u("u_ambient"), [s.ambient, s.ambient, s.ambient]);
     gl.uniform1f(u("u_specular"), s.specular);
     gl.uniform1f(u("u_shininess"), s.shininess);
     gl.uniform1f(u("u_exposure"), 1);  // tonemap.glsl: no exposure change
-    gl.uniform1f(u("u_metallic"), s.metallic ?? 0);
-    gl.uniform1f(u("u_roughness"), s.roughness ?? 0.5);
+    gl.uniform1f(u("u_metallic"), m.metallic);
+    gl.uniform1f(u("u_roughness"), m.roughness);
+    gl.uniform3fv(u("u_emissive"), m.emissive || [0, 0, 0]);
+    gl.uniform1f(u("u_alpha_cutoff"), m.alphaCutoff ?? 0.5);
+    gl.uniform1f(u("u_occlusion_strength"), m.occlusionStrength ?? 1);
     if (pbr && this.environment) {
       const e = this.environment;
       gl.activeTexture(gl.TEXTURE5);
@@ -282,22 +310,17 @@ export class Viewer {
     s.lights.forEach((l, i) => { pos.set(l.position, i * 4); col.set(l.color.map((c) => c * lux), i * 3); });
     gl.uniform4fv(u("u_light_position"), pos);
     gl.uniform3fv(u("u_light_color"), col);
-    const normal = this.textures[s.normalSlot || "normal"];  // the A/B compare's A lives in its own slot
-    if (normal) {
-      gl.activeTexture(gl.TEXTURE0);
-      gl.bindTexture(gl.TEXTURE_2D, normal);
-      gl.uniform1i(u("u_normal_map"), 0);
-      gl.uniform1f(u("u_normal_scale"), 1);
-      gl.uniformMatrix3fv(u("u_normal_uv"), false, uvMatrix(s.uvScale));
+    const slots = [["normal", "u_normal", 0], ["base", "u_base_color", 1], ["metallicRoughness", "u_metallic_roughness", 2],
+                   ["occlusion", "u_occlusion", 3], ["emissive", "u_emissive", 4]];  // units 5, 6: environment
+    for (const [k, prefix, unit] of slots) {
+      if (!tex[k]) continue;
+      gl.activeTexture(gl.TEXTURE0 + unit);
+      gl.bindTexture(gl.TEXTURE_2D, tex[k]);
+      gl.uniform1i(u(prefix + "_map"), unit);
+      gl.uniformMatrix3fv(u(prefix + "_uv"), false, m.uv || IDENTITY3);
+      gl.uniform1i(u(prefix + "_set"), 0);
     }
-    if (this.textures.base) {
-      gl.activeTexture(gl.TEXTURE1);
-      gl.bindTexture(gl.TEXTURE_2D, this.textures.base);
-      gl.uniform1i(u("u_base_color_map"), 1);
-      gl.uniformMatrix3fv(u("u_base_color_uv"), false, uvMatrix(s.uvScale));
-    }
-    gl.bindVertexArray(this.mesh.vao);
-    gl.drawElements(gl.TRIANGLES, this.mesh.count, gl.UNSIGNED_INT, 0);
-    gl.bindVertexArray(null);
+    gl.uniform1f(u("u_normal_scale"), m.normalScale ?? 1);
+    gl.drawElements(gl.TRIANGLES, count, gl.UNSIGNED_INT, first * 4);
   }
 }
