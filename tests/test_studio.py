@@ -562,6 +562,49 @@ def test_a_checked_map_file_is_shown_in_3d_as_convert_reads_it(page, server, tmp
     assert page.problems == []
 
 
+def test_displacement_moves_the_silhouette_by_the_relief_the_map_shows(page, tmp_path):
+    """A uniform grey image is a relief of constant height h: displaced by factor k, the unit sphere is a sphere
+    of radius 1 + k strength h worldPerUv / (width uvScale), and its silhouette (a circle of radius
+    f tan(asin(R / D)) pixels, D the camera's distance) covers the area that radius gives."""
+    import base64
+
+    from normalkit.io import decode_image_bytes as decode
+
+    grey = write_image(tmp_path / "grey.png", np.full((128, 128), 128, np.uint8))
+    before = int(page.evaluate("document.body.dataset.painted || 0"))
+    page.set_input_files("#file", str(grey))
+    _painted(page, before)
+    _set(page, "#strength_n", "30")
+    page.click("[role=tab][data-view='3d']")
+    sphere = page.evaluate(f"fetch('/api/mesh/sphere', {TOKEN_HEADERS}).then(r => r.json())")
+    m = _mesh(sphere)
+    tri = m.positions[m.faces]
+    world = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / 2
+    uv = m.uvs[0][m.faces]
+    flat = np.abs(np.cross(uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0])).sum() / 2
+    img = page.evaluate("document.getElementById('image').value")
+    h = decode(base64.b64decode(page.evaluate(
+        f"fetch('/api/height.png?image={img}', {TOKEN_HEADERS}).then(r => r.arrayBuffer()).then(b => "
+        "btoa(String.fromCharCode(...new Uint8Array(b))))")))
+    h = float(np.asarray(h, float).mean()) / (65535 if h.dtype == np.uint16 else 255)
+    assert 0.3 < h < 0.7
+
+    def area(k: float) -> int:
+        page.fill("#displacement", str(k))
+        page.dispatch_event("#displacement", "input")
+        page.wait_for_timeout(800)
+        frame = _browser_frame(page)  # 320 x 240, distance 3.4, fov 40
+        return int((frame[..., 3] > 127).sum())
+
+    focal = 120 / np.tan(np.radians(20))
+    for k in (0.0, 0.5, 1.0):  # the silhouette within the frame
+        radius = 1 + k * 30 * h * np.sqrt(world / flat) / (128 * 2)  # UV scale 2
+        want = np.pi * (focal * np.tan(np.arcsin(radius / 3.4))) ** 2
+        got = area(k)
+        assert abs(got / want - 1) < 0.03, (k, radius, got, want)
+    assert "displaced by up to" in page.inner_text("#gl_caption") and page.problems == []
+
+
 @pytest.mark.parametrize("control, action, word", [
     ("#kernel", ("select", "scharr"), "--kernel scharr"),
     ("#source", ("select", "max"), "--source max"),

@@ -15,6 +15,13 @@ uniform mat4 u_world;
 uniform mat3 u_world_inverse_transpose;
 uniform mat4 u_view_projection;
 uniform float u_det_sign;  // sign of det(world): a mirroring transform flips the handedness
+#ifdef HAS_DISPLACEMENT
+// The studio's displacement preview: each vertex moved along its normal by the relief the normal map shows
+// (u_displacement world units per unit of height), so silhouettes follow the height; the shading stays the map's.
+uniform sampler2D u_height_map;  // R: the height in [0, 1]
+uniform mat3 u_height_uv;
+uniform float u_displacement;
+#endif
 
 out vec3 v_world_position;
 out vec3 v_normal;   // unit here, interpolated without normalising (the frame rule decides)
@@ -24,7 +31,11 @@ out vec2 v_uv1;
 out vec4 v_color;
 
 void main() {
-    vec4 world_position = u_world * vec4(a_position, 1.0);
+    vec3 position = a_position;
+#ifdef HAS_DISPLACEMENT
+    position += normalize(a_normal) * u_displacement * textureLod(u_height_map, (u_height_uv * vec3(a_uv, 1.0)).xy, 0.0).r;
+#endif
+    vec4 world_position = u_world * vec4(position, 1.0);
     v_world_position = world_position.xyz;
     vec3 n = u_world_inverse_transpose * a_normal;
     vec3 t = mat3(u_world) * a_tangent.xyz;

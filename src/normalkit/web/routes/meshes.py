@@ -34,8 +34,9 @@ def builtin_mesh(name: str):
     if name not in MESHES:
         raise NormalkitError(f"mesh: expected one of {', '.join(MESHES)}, got {name[:20]!r}")
     make = {"sphere": lambda: uv_sphere(128, 256),  # 65,024 triangles
-            "cube": lambda: cube(1.6), "torus": lambda: torus(0.9, 0.38),
-            "plane": lambda: plane(2.0, 2.0), "cylinder": _cylinder}[name]
+            "cube": lambda: cube(1.6), "torus": lambda: torus(0.9, 0.38, rings=192, sides=96),
+            "plane": lambda: plane(2.0, 2.0, segments=(128, 128)), "cylinder": _cylinder}[name]  # tessellated:
+    # the displacement preview moves vertices
     mesh, _ = compute_tangents(make())
     return mesh.with_(name=name)
 

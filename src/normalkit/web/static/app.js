@@ -14,6 +14,8 @@ const CLIENT = Math.random().toString(36).slice(2, 12);  // this page's own sequ
 let inflight = null;    // AbortController of the newest map request
 let mapImage = null;    // ImageBitmap of the current map (full resolution)
 let heightImage = null;
+let heightStale = false;  // the 3D view's height texture (displacement) is made from heightImage when it draws
+function displacing() { return view === "3d" && Number($("displacement").value) > 0; }
 const surfaces = { ao: null, curvature: null, roughness: null };  // the AO, curvature and roughness views' images (made for their tab)
 let textureStale = true;  // the GL texture is made from mapImage when a GL view draws (not on every 2D change)
 let albedoImage = null;
@@ -311,9 +313,10 @@ async function refresh(extra = {}) {
     mapImage = await createImageBitmap(pixels, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
     reduced = !!extra.max;
     textureStale = true;
-    if (view === "height" && !reduced) {
+    if ((view === "height" || displacing()) && !reduced) {
       const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
       heightImage = await bitmap(h);
+      heightStale = true;
     }
     for (const k in surfaces) surfaces[k] = null;  // made again when their tab shows
     if (view in surfaces && !reduced) {
@@ -416,6 +419,15 @@ function compareCaption(mode) {
 }
 
 // ------------------------------------------------------------------ 3D and the lit plane (WebGL2)
+// World units per unit of height: the relief the normal map shows is strength * h texels, a texel is
+// 1 / (width * UV scale) of the UV square, and the mesh has worldPerUv world units per UV unit (the square
+// root of its area over its UV area); times the Displacement slider's factor (0: off).
+function displacementScale(uvScale) {
+  const size = sourceSize();
+  if (!displacing() || !size || !viewer || !viewer.mesh) return 0;
+  return Number($("displacement").value) * Number(valueOf(option("strength"))) * viewer.mesh.worldPerUv / (size[0] * uvScale);
+}
+
 function lightVector() {
   const a = ($("azimuth").value * Math.PI) / 180, e = ($("elevation").value * Math.PI) / 180;
   return [Math.sin(a) * Math.cos(e), Math.sin(e), Math.cos(a) * Math.cos(e)];
@@ -433,6 +445,7 @@ function settings() {
            frame: $("frame").value, debug: $("debug").value, uvScale: [uv, uv], yFlip: !fileMap && $("y").value === "directx",
            ignoreW: $("ignore_w").checked, lighting: $("lighting").value, metallic: Number($("metallic").value),
            roughness: Number($("roughness").value), energyCompensation: $("energy").checked,
+           displacement: displacementScale(uv),
            specularAa: $("specular_aa").checked,
            ...window.studio.overrides };
 }
@@ -449,6 +462,8 @@ async function draw3d() {
     textureStale = false;
   }
   if (compareA.image && !viewer.textures.normalA) viewer.setTexture("normalA", compareA.image);  // kept before 3D opened
+  if (displacing() && !heightImage) return refresh();  // the height first (drawn when it comes)
+  if (heightStale && heightImage) { viewer.setTexture("height", heightImage); heightStale = false; }
   if (albedoFor !== $("image").value && !bakeActive) await loadAlbedo();
   const c = $("gl");
   const box = $("gl_box").getBoundingClientRect();  // the canvas fills its box; its pixels follow the box
@@ -481,7 +496,8 @@ async function draw3d() {
     $("gl_caption").textContent = `${viewer.mesh.name}: ${viewer.mesh.triangles} triangles, ${lit}, ${s.shading}, frame ${s.frame}` +
       (s.debug ? `, showing ${$("debug").selectedOptions[0].textContent}` : "") + (s.ignoreW ? ", w ignored" : "") +
       (parts ? `, materials: ${$("materials").selectedOptions[0].textContent}` : "") +
-      (fileMap ? `, normal map: ${fileMap.name}` : "");
+      (fileMap ? `, normal map: ${fileMap.name}` : "") +
+      (s.displacement > 0 ? `, displaced by up to ${s.displacement.toPrecision(3)} (radius 1)` : "");
   }
   document.body.dataset.drawn = String(Number(document.body.dataset.drawn || 0) + 1);
 }
@@ -710,7 +726,7 @@ function wire() {
   });
   for (const b of document.querySelectorAll('[role="tab"]')) b.addEventListener("click", () => setView(b.dataset.view));
   for (const id of ["shading", "frame", "debug", "uv_scale", "elevation", "azimuth", "intensity", "specular",
-                    "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy", "specular_aa", "materials"]) $(id).addEventListener("input", () => draw());
+                    "ignore_w", "wipe", "lighting", "metallic", "roughness", "energy", "specular_aa", "materials", "displacement"]) $(id).addEventListener("input", () => draw());
   $("lighting").addEventListener("input", lightingControls);
   $("materials").addEventListener("input", lightingControls);
   $("mesh").addEventListener("change", () => loadMesh($("mesh").value));

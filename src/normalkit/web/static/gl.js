@@ -133,7 +133,18 @@ export class Viewer {
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, index, gl.STATIC_DRAW);
     buffers.push(ib);
     gl.bindVertexArray(null);
-    this.mesh = { vao, buffers, count: index.length, name: payload.name, triangles: payload.triangles, lo, hi };
+    const uv = decode(payload.uv, Float32Array);
+    let world = 0, flat = 0;  // areas: the mesh's, and its triangles' in UV set 0
+    for (let f = 0; f < index.length; f += 3) {
+      const [a, b, c] = [index[f], index[f + 1], index[f + 2]];
+      const e1 = [0, 1, 2].map((k) => position[b * 3 + k] - position[a * 3 + k]);
+      const e2 = [0, 1, 2].map((k) => position[c * 3 + k] - position[a * 3 + k]);
+      world += Math.hypot(...cross(e1, e2)) / 2;
+      flat += Math.abs((uv[b * 2] - uv[a * 2]) * (uv[c * 2 + 1] - uv[a * 2 + 1]) -
+                       (uv[c * 2] - uv[a * 2]) * (uv[b * 2 + 1] - uv[a * 2 + 1])) / 2;
+    }
+    this.mesh = { vao, buffers, count: index.length, name: payload.name, triangles: payload.triangles, lo, hi,
+                  worldPerUv: flat > 0 ? Math.sqrt(world / flat) : 0 };  // world units per UV unit (areas' ratio)
   }
 
   // The mesh's extent across the canvas for the settings' camera, [x0, x1] in [0, 1] (its bounding box's
@@ -263,6 +274,8 @@ export class Viewer {
       if (tex.occlusion && this.environment) defines.push("HAS_OCCLUSION_MAP");
     }
     if (tex.emissive && !s.debug) defines.push("HAS_EMISSIVE_MAP");
+    const displace = s.displacement > 0 && this.textures.height && tex.normal === this.textures[s.normalSlot || "normal"];
+    if (displace) defines.push("HAS_DISPLACEMENT");  // the generated map's relief, on the mesh it is drawn on
     if (m.alphaMode === "MASK") defines.push("ALPHA_MASK");
     if (m.doubleSided) defines.push("DOUBLE_SIDED");
     if (m.doubleSided) gl.disable(gl.CULL_FACE); else gl.enable(gl.CULL_FACE);
@@ -321,6 +334,13 @@ export class Viewer {
       gl.uniform1i(u(prefix + "_set"), 0);
     }
     gl.uniform1f(u("u_normal_scale"), m.normalScale ?? 1);
+    if (displace) {
+      gl.activeTexture(gl.TEXTURE7);
+      gl.bindTexture(gl.TEXTURE_2D, this.textures.height);
+      gl.uniform1i(u("u_height_map"), 7);
+      gl.uniformMatrix3fv(u("u_height_uv"), false, m.uv || IDENTITY3);
+      gl.uniform1f(u("u_displacement"), s.displacement);
+    }
     gl.drawElements(gl.TRIANGLES, count, gl.UNSIGNED_INT, first * 4);
   }
 }
