@@ -4,11 +4,12 @@
 - a 2 s Strength drag on the 4096² source: the first reduced preview, how many were painted, and the full map
   after the drag stops;
 - upload of a 4096² PNG to its first preview painted;
-- the 3D view orbiting a 65,024-triangle sphere with a normal map at 1280x720, full resolution and at the half
-  resolution the page uses while the view moves, beside three.js (npm `three`, MeshStandardMaterial with the
-  same maps, the same sphere and size) in the same browser and run.
+- the 3D view orbiting a 65,024-triangle sphere with a normal map at 1280x720 (and at the half resolution the
+  page uses while the view moves), in each shading model beside three.js's (npm `three`, the same maps, sphere
+  and size, in the same browser and run): Blinn-Phong against MeshPhongMaterial, metallic-roughness with
+  image-based light against MeshStandardMaterial with a PMREM environment (RoomEnvironment).
 
-    .venv/bin/python benchmarks/studio_page.py [--frames 40]
+    .venv/bin/python benchmarks/studio_page.py [--frames 40] [--only-3d]
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ DRAG = """async ([steps]) => {
     const t = performance.now(); el.dispatchEvent(new Event('input')); handler.push(performance.now() - t);
     await new Promise((r) => setTimeout(r, 16));
   }
+  el.dispatchEvent(new Event('change'));  // the mouse let go, as a real drag ends
   const stop = performance.now();
   await new Promise((ok) => {
     const g = () => {
@@ -71,9 +73,10 @@ DRAG = """async ([steps]) => {
            reducedPaints: reduced.length, inputs: steps, maxHandler: Math.max(...handler) };
 }"""
 
-ORBIT = """async ([frames, half]) => {
+ORBIT = """async ([frames, half, lighting]) => {
   const s = window.studio, gl = document.getElementById('gl').getContext('webgl2');
   s.fixedSize = half ? [640, 360] : [1280, 720];
+  s.overrides = { lighting, roughness: 0.6, metallic: 0 };
   await s.draw();
   const px = new Uint8Array(4);
   const t0 = performance.now();
@@ -84,9 +87,12 @@ ORBIT = """async ([frames, half]) => {
 }"""
 
 THREE_PAGE = """<!doctype html><html lang="en"><head><meta charset="utf-8"><title>three.js peer</title>
-<script type="importmap">{"imports": {"three": "/three/three.module.js"}}</script></head><body style="margin:0">
+<script type="importmap">{"imports": {"three": "/three/build/three.module.js",
+                          "three/addons/": "/three/examples/jsm/"}}</script>
+</head><body style="margin:0">
 <script type="module">
 import * as THREE from "three";
+import { RoomEnvironment } from "three/addons/environments/RoomEnvironment.js";
 const renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
 renderer.setPixelRatio(1);
 renderer.setSize(1280, 720);
@@ -97,11 +103,22 @@ const load = (url) => new Promise((ok) => new THREE.TextureLoader().load(url, ok
 const [albedo, normal] = await Promise.all([load("/albedo.png"), load("/normal.png")]);
 albedo.colorSpace = THREE.SRGBColorSpace;
 for (const t of [albedo, normal]) { t.wrapS = t.wrapT = THREE.RepeatWrapping; t.repeat.set(2, 2); }
-const mat = new THREE.MeshStandardMaterial({ map: albedo, normalMap: normal, roughness: 0.6, metalness: 0 });
-scene.add(new THREE.Mesh(new THREE.SphereGeometry(1, 256, 128), mat));
+// the studio's two shading models: Blinn-Phong (MeshPhongMaterial, one light and an ambient term) and
+// metallic-roughness with image-based light (MeshStandardMaterial, PMREM of three.js's RoomEnvironment)
+const materials = {
+  phong: new THREE.MeshPhongMaterial({ map: albedo, normalMap: normal, shininess: 48 }),
+  pbr: new THREE.MeshStandardMaterial({ map: albedo, normalMap: normal, roughness: 0.6, metalness: 0 }),
+};
+const sphere = new THREE.Mesh(new THREE.SphereGeometry(1, 256, 128), materials.phong);
+scene.add(sphere);
 const sun = new THREE.DirectionalLight(0xffffff, 3); sun.position.set(-0.5, 0.6, 0.8); scene.add(sun);
-scene.add(new THREE.AmbientLight(0xffffff, 0.15));
-window.orbit = async (frames) => {
+const ambient = new THREE.AmbientLight(0xffffff, 0.15);
+scene.add(ambient);
+const environment = new THREE.PMREMGenerator(renderer).fromScene(new RoomEnvironment(), 0.04).texture;
+window.orbit = async (frames, kind) => {
+  sphere.material = materials[kind];
+  scene.environment = kind === "pbr" ? environment : null;
+  ambient.visible = kind === "phong";
   const gl = renderer.getContext(), px = new Uint8Array(4);
   let a = 0;
   const draw = () => {
@@ -128,6 +145,7 @@ def serve(folder: Path) -> tuple[str, http.server.ThreadingHTTPServer]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=40)
+    ap.add_argument("--only-3d", action="store_true", help="only the 3D orbit beside three.js")
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
@@ -147,31 +165,32 @@ def main() -> None:
             page = b.new_page(viewport={"width": 1600, "height": 1000}, bypass_csp=True)  # evaluate() evals
             page.goto(f"http://127.0.0.1:{port}/")
             page.wait_for_function("document.body.dataset.ready === '1'", timeout=120_000)
-            page.click('[data-view="map"]')
-            page.wait_for_timeout(500)
-            lat1k = page.evaluate(LATENCY, [[8 + (i % 9) * 0.5 + i * 0.01 for i in range(30)]])
-            page.select_option("#image", index=1)
-            page.dispatch_event("#image", "change")
-            page.wait_for_timeout(3000)
-            lat4k = page.evaluate(LATENCY, [[6 + i * 0.37 for i in range(10)]])
-            drag = page.evaluate(DRAG, [120])  # 2 s of a Strength drag on the 4096² source
-            painted = int(page.evaluate("document.body.dataset.painted"))
-            t = page.evaluate("performance.now()")
-            page.set_input_files("#file", str(src4k))
-            page.wait_for_function(f"Number(document.body.dataset.painted) > {painted}", timeout=60_000)
-            first = page.evaluate("performance.now()") - t
+            if not a.only_3d:
+                page.click('[data-view="map"]')
+                page.wait_for_timeout(500)
+                lat1k = page.evaluate(LATENCY, [[8 + (i % 9) * 0.5 + i * 0.01 for i in range(30)]])
+                page.select_option("#image", index=1)
+                page.dispatch_event("#image", "change")
+                page.wait_for_timeout(3000)
+                lat4k = page.evaluate(LATENCY, [[6 + i * 0.37 for i in range(10)]])
+                drag = page.evaluate(DRAG, [120])  # 2 s of a Strength drag on the 4096² source
+                painted = int(page.evaluate("document.body.dataset.painted"))
+                t = page.evaluate("performance.now()")
+                page.set_input_files("#file", str(src4k))
+                page.wait_for_function(f"Number(document.body.dataset.painted) > {painted}", timeout=60_000)
+                first = page.evaluate("performance.now()") - t
             page.click('[data-view="3d"]')
             page.wait_for_timeout(3000)
             page.select_option("#image", index=2)  # rocks, as the three.js page gets them
             page.dispatch_event("#image", "change")
             page.wait_for_timeout(3000)
-            ours_full = page.evaluate(ORBIT, [a.frames, False])
-            ours_half = page.evaluate(ORBIT, [a.frames, True])
+            ours = {k: page.evaluate(ORBIT, [a.frames, False, k]) for k in ("phong", "pbr")}
+            ours_half = page.evaluate(ORBIT, [a.frames, True, "phong"])
             import urllib.request
 
             peer = tmp / "peer"
             peer.mkdir()
-            (peer / "three").symlink_to(ROOT / ".venv" / "npm" / "node_modules" / "three" / "build")
+            (peer / "three").symlink_to(ROOT / ".venv" / "npm" / "node_modules" / "three")
             (peer / "index.html").write_text(THREE_PAGE)
             token = page.evaluate("document.querySelector('meta[name=normalkit-token]').content")
             for name, url in (("albedo.png", "/api/albedo.png?image=i3"), ("normal.png", "/api/map.png?image=i3")):
@@ -181,13 +200,17 @@ def main() -> None:
             tp = b.new_page(viewport={"width": 1400, "height": 800})
             tp.goto(base + "/index.html")
             tp.wait_for_function("window.ready === true", timeout=120_000)
-            three = tp.evaluate("(n) => window.orbit(n)", a.frames)
+            three = {k: tp.evaluate("([n, k]) => window.orbit(n, k)", [a.frames, k]) for k in ("phong", "pbr")}
             srv.shutdown()
             b.close()
     finally:
         proc.terminate()
         proc.wait(timeout=30)
     q = lambda v, k: statistics.quantiles(v, n=10)[k - 1] if len(v) > 1 else v[0]  # noqa: E731
+    if a.only_3d:
+        lat1k = lat4k = [float("nan")]
+        drag = {"inputs": 0, "first": float("nan"), "reducedPaints": 0, "full": float("nan"), "maxHandler": 0.0}
+        first = float("nan")
     print(f"control change -> map painted, 1024² source: p50 {statistics.median(lat1k):.0f} ms, "
           f"p90 {q(lat1k, 9):.0f} ms ({len(lat1k)} changes)")
     print(f"control change -> map painted, 4096² source: p50 {statistics.median(lat4k):.0f} ms, "
@@ -196,9 +219,10 @@ def main() -> None:
           f"preview painted {drag['first']:.0f} ms after the drag began, {drag['reducedPaints']} reduced paints, "
           f"full map {drag['full']:.0f} ms after the drag stopped; longest input handler {drag['maxHandler']:.1f} ms")
     print(f"upload of a 4096² PNG -> first map painted: {first:.0f} ms")
-    print(f"3D orbit, 65,024-triangle sphere with a normal map: ours {ours_full:.1f} fps at 1280x720, "
-          f"{ours_half:.1f} fps at 640x360 while moving; three.js MeshStandardMaterial {three:.1f} fps at 1280x720 "
-          f"(full {ours_full / three:.2f}x, moving {ours_half / three:.2f}x)")
+    print(f"3D orbit, 65,024-triangle sphere with a normal map at 1280x720: Blinn-Phong ours {ours['phong']:.1f} fps, "
+          f"three.js MeshPhongMaterial {three['phong']:.1f} fps ({ours['phong'] / three['phong']:.2f}x); PBR with "
+          f"image-based light ours {ours['pbr']:.1f} fps, three.js MeshStandardMaterial + PMREM {three['pbr']:.1f} fps "
+          f"({ours['pbr'] / three['pbr']:.2f}x); ours while moving (640x360) {ours_half:.1f} fps")
 
 
 if __name__ == "__main__":

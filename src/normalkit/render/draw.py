@@ -94,6 +94,8 @@ def features(mat: Material, mesh: Mesh, s: RenderSettings, *, environment: bool,
             bind(prefix, ref, kind, define)
         if mesh.colors is not None:
             defines.append("HAS_VERTEX_COLOR")
+    if len(mesh.uvs) > 1 and any(b.ref.texcoord == 1 for b in bindings):
+        defines.append("HAS_UV1")  # TEXCOORD_1 is interpolated only where a texture reads it
     if mat.alpha_mode == "MASK":
         defines.append("ALPHA_MASK")
     if blend:

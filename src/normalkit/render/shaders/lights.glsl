@@ -4,12 +4,45 @@
 // spot falloff is KHR_lights_punctual's: t = saturate(cos_angle * scale + offset), attenuation t * t.
 #define MAX_LIGHTS 8
 uniform int u_light_count;
+// FOR_EACH_LIGHT(F) writes F(i) for every light. With LIGHTS_0 .. LIGHTS_8 (the studio's WebGL2 view sets the
+// one it has) the calls are written out, i a constant: a software rasteriser (SwiftShader) does not unroll even a
+// constant-bound loop and pays for it on every pixel (15 ms of a 1280x720 frame). Otherwise a loop to
+// u_light_count, as the desktop renderer draws.
+#if defined(LIGHTS_0)
+#define FOR_EACH_LIGHT(F)
+#elif defined(LIGHTS_1)
+#define FOR_EACH_LIGHT(F) F(0)
+#elif defined(LIGHTS_2)
+#define FOR_EACH_LIGHT(F) F(0) F(1)
+#elif defined(LIGHTS_3)
+#define FOR_EACH_LIGHT(F) F(0) F(1) F(2)
+#elif defined(LIGHTS_4)
+#define FOR_EACH_LIGHT(F) F(0) F(1) F(2) F(3)
+#elif defined(LIGHTS_5)
+#define FOR_EACH_LIGHT(F) F(0) F(1) F(2) F(3) F(4)
+#elif defined(LIGHTS_6)
+#define FOR_EACH_LIGHT(F) F(0) F(1) F(2) F(3) F(4) F(5)
+#elif defined(LIGHTS_7)
+#define FOR_EACH_LIGHT(F) F(0) F(1) F(2) F(3) F(4) F(5) F(6)
+#elif defined(LIGHTS_8)
+#define FOR_EACH_LIGHT(F) F(0) F(1) F(2) F(3) F(4) F(5) F(6) F(7)
+#else
+#define FOR_EACH_LIGHT(F) for (int light_ = 0; light_ < u_light_count; ++light_) { F(light_) }
+#endif
 uniform vec4 u_light_position[MAX_LIGHTS];
 uniform vec3 u_light_direction[MAX_LIGHTS];  // spot: the way it shines
 uniform vec4 u_light_params[MAX_LIGHTS];
 uniform vec3 u_light_color[MAX_LIGHTS];      // linear colour times intensity (lux or candela in the PBR path)
 
 // The direction toward light i from p (returned) and what arrives there (radiance: colour x intensity x falloff).
+#ifdef LIGHTS_DIRECTIONAL
+// Every light directional (the studio's WebGL2 view says so): the point and spot code compiled out, which a
+// software rasteriser otherwise pays for on every pixel.
+vec3 incident_light(int i, vec3 p, out vec3 radiance) {
+    radiance = u_light_color[i];
+    return normalize(u_light_position[i].xyz);
+}
+#else
 vec3 incident_light(int i, vec3 p, out vec3 radiance) {
     vec4 lp = u_light_position[i];
     radiance = u_light_color[i];
@@ -31,3 +64,4 @@ vec3 incident_light(int i, vec3 p, out vec3 radiance) {
     }
     return l;
 }
+#endif

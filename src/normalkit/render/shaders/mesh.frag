@@ -2,8 +2,8 @@
 // Lighting: Blinn-Phong (the lecture's, lighting.glsl) or, with LIGHTING_PBR, glTF's metallic-roughness
 // (brdf.glsl; HAS_ENVIRONMENT adds image-based light, ibl.glsl). Both read the same material.
 // Defines: HAS_NORMAL_MAP, HAS_BASE_COLOR_MAP, HAS_METALLIC_ROUGHNESS_MAP, HAS_OCCLUSION_MAP, HAS_EMISSIVE_MAP,
-//          HAS_VERTEX_COLOR, ALPHA_MASK, ALPHA_BLEND, FRAME_ORTHONORMAL, DOUBLE_SIDED,
-//          LIGHTING_PBR, HAS_ENVIRONMENT, ENERGY_COMPENSATION, SPECULAR_AA, TONEMAP_NEUTRAL | TONEMAP_ACES, OUTPUT_LINEAR (float radiance out),
+//          HAS_VERTEX_COLOR, HAS_UV1 (a texture reads TEXCOORD_1), ALPHA_MASK, ALPHA_BLEND, FRAME_ORTHONORMAL, DOUBLE_SIDED,
+//          LIGHTING_PBR, HAS_ENVIRONMENT, ENERGY_COMPENSATION, SPECULAR_AA, LIGHTS_0..8, LIGHTS_DIRECTIONAL, TONEMAP_NEUTRAL | TONEMAP_ACES, OUTPUT_LINEAR (float radiance out),
 //          NORMALS_FLAT | NORMALS_VERTEX | NORMALS_WORLD_SPACE (default: normal-mapped),
 //          AOV_NORMAL | AOV_TANGENT | AOV_BITANGENT | AOV_UV | AOV_NORMAL_MAP | AOV_INTERP_NORMAL | AOV_INTERP_TANGENT
 //          | AOV_DIFFUSE | AOV_SPECULAR (linear radiance of one lobe),
@@ -23,8 +23,12 @@ in vec3 v_world_position;
 in vec3 v_normal;
 in vec4 v_tangent;
 in vec2 v_uv;
-in vec2 v_uv1;
+#ifdef HAS_UV1
+in vec2 v_uv1;    // only where a texture reads TEXCOORD_1 (each varying costs a software rasteriser)
+#endif
+#ifdef HAS_VERTEX_COLOR
 in vec4 v_color;
+#endif
 
 uniform vec3 u_eye;
 uniform vec4 u_base_color;            // linear factor
@@ -55,7 +59,11 @@ uniform float u_alpha_cutoff;
 out vec4 frag;
 
 vec2 texcoord(int set, mat3 transform) {
+#ifdef HAS_UV1
     return (transform * vec3(set == 1 ? v_uv1 : v_uv, 1.0)).xy;
+#else
+    return (transform * vec3(v_uv, 1.0)).xy;
+#endif
 }
 
 vec3 unpack_normal_sample() {
@@ -124,11 +132,9 @@ void main() {
     roughness = specular_aa(roughness, normalize(f.n));  // unchanged unless SPECULAR_AA
     Surface s = make_surface(base.rgb, clamp(metallic, 0.0, 1.0), roughness);
     vec3 v = normalize(u_eye - v_world_position);
-    for (int i = 0; i < u_light_count; ++i) {
-        vec3 radiance;
-        vec3 l = incident_light(i, v_world_position, radiance);
-        brdf_direct(s, n, v, l, radiance, diffuse, specular);
-    }
+#define PBR_LIGHT(i) { vec3 radiance; vec3 l = incident_light(i, v_world_position, radiance); \
+                     brdf_direct(s, n, v, l, radiance, diffuse, specular); }
+    FOR_EACH_LIGHT(PBR_LIGHT)
 #ifdef HAS_ENVIRONMENT
     brdf_ibl(s, n, v, occlusion, diffuse, specular);
 #endif

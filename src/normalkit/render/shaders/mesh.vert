@@ -27,8 +27,12 @@ out vec3 v_world_position;
 out vec3 v_normal;   // unit here, interpolated without normalising (the frame rule decides)
 out vec4 v_tangent;
 out vec2 v_uv;
+#ifdef HAS_UV1
 out vec2 v_uv1;
+#endif
+#ifdef HAS_VERTEX_COLOR
 out vec4 v_color;
+#endif
 
 void main() {
     vec3 position = a_position;
@@ -43,7 +47,11 @@ void main() {
     v_normal = nn > 0.0 ? n * inversesqrt(nn) : n;   // a missing tangent (zero) stays zero
     v_tangent = vec4(tt > 0.0 ? t * inversesqrt(tt) : t, a_tangent.w * u_det_sign);
     v_uv = a_uv;
+#ifdef HAS_UV1
     v_uv1 = a_uv1;
+#endif
+#ifdef HAS_VERTEX_COLOR
     v_color = a_color;
+#endif
     gl_Position = u_view_projection * world_position;
 }

@@ -82,7 +82,8 @@ def map_rgba(st: StudioDep, q: Q):
 
 @router.get("/api/height.png")
 def height_png(st: StudioDep, q: Q):
-    """The height the map is made from, as 8-bit grey."""
+    """The height the map is made from, as 8-bit grey; ``X-Normalkit-Height-Texels`` says how tall its white is
+    in texels (the relief the normal map shows: strength x value, as ``generate --height`` writes it)."""
     from ...generate.height import to_unit_float
     from ...ops.maps import height_for
 
@@ -92,7 +93,9 @@ def height_png(st: StudioDep, q: Q):
     entry = st.session.get(q.image)
     with st.bounded(*map_cost(entry.pixels.shape, options), what="height"):
         h = to_unit_float(np.asarray(height_for(entry.pixels, options)))
-        return png(np.round(np.clip(h, 0, 1) * 255).astype(np.uint8))
+        r = png(np.round(np.clip(h, 0, 1) * 255).astype(np.uint8))
+        r.headers["X-Normalkit-Height-Texels"] = f"{float(options.strength):g}"
+        return r
 
 
 @router.get("/api/albedo.png")

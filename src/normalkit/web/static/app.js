@@ -14,6 +14,7 @@ const CLIENT = Math.random().toString(36).slice(2, 12);  // this page's own sequ
 let inflight = null;    // AbortController of the newest map request
 let mapImage = null;    // ImageBitmap of the current map (full resolution)
 let heightImage = null;
+let heightTexels = 0;     // how tall the height's white is, in texels (the server says: the relief the map shows)
 let heightStale = false;  // the 3D view's height texture (displacement) is made from heightImage when it draws
 function displacing() { return view === "3d" && Number($("displacement").value) > 0; }
 const surfaces = { ao: null, curvature: null, roughness: null };  // the AO, curvature and roughness views' images (made for their tab)
@@ -288,16 +289,38 @@ function sourceSize() {
   return im ? [im.width, im.height] : null;
 }
 
+// While a control moves: one preview in flight at a time, and when it is painted the newest value's (a drag sends
+// an input every frame, faster than a map comes back: cancelling each for the next would paint none). A large
+// source gets reduced previews, and its full map when the control rests (let go, or FULL_AFTER_MS still).
+let liveBusy = false, liveAgain = false;
+
 function refreshLive() {
   clearTimeout(fullTimer);
   const size = sourceSize();
-  if (!size || Math.max(...size) <= 2 * LIVE_MAX) return refresh();  // small: the full map is as quick
-  fullTimer = setTimeout(() => refresh(), FULL_AFTER_MS);
-  return refresh({ max: String(LIVE_MAX) });
+  const large = size && Math.max(...size) > 2 * LIVE_MAX;  // small: the full map is as quick
+  if (large) fullTimer = setTimeout(() => refresh(), FULL_AFTER_MS);
+  sendLive(large);
+}
+
+function sendLive(large) {
+  if (liveBusy) { liveAgain = true; return; }
+  liveBusy = true;
+  refresh(large ? { max: String(LIVE_MAX) } : {}).finally(() => {
+    liveBusy = false;
+    if (liveAgain) { liveAgain = false; sendLive(large); }
+  });
+}
+
+function controlRests() {  // a slider let go: its full map now (a reduced preview still in flight is dropped)
+  const size = sourceSize();
+  if (!size || Math.max(...size) <= 2 * LIVE_MAX) return;
+  clearTimeout(fullTimer);
+  liveAgain = false;
+  refresh();
 }
 
 async function refresh(extra = {}) {
-  if (!extra.max) clearTimeout(fullTimer);
+  if (!extra.max) { clearTimeout(fullTimer); liveAgain = false; }  // the full map: no reduced one after it
   if (inflight) inflight.abort();  // the newest value wins: the old request is dropped here and on the server
   const ctl = inflight = new AbortController();
   const n = ++seq;
@@ -316,6 +339,7 @@ async function refresh(extra = {}) {
     if ((view === "height" || displacing()) && !reduced) {
       const h = await api("/api/height.png?" + query(), { signal: ctl.signal });
       heightImage = await bitmap(h);
+      heightTexels = Number(h.headers.get("x-normalkit-height-texels")) || 0;
       heightStale = true;
     }
     for (const k in surfaces) surfaces[k] = null;  // made again when their tab shows
@@ -419,13 +443,13 @@ function compareCaption(mode) {
 }
 
 // ------------------------------------------------------------------ 3D and the lit plane (WebGL2)
-// World units per unit of height: the relief the normal map shows is strength * h texels, a texel is
+// World units per unit of height: the relief the normal map shows is heightTexels * h texels, a texel is
 // 1 / (width * UV scale) of the UV square, and the mesh has worldPerUv world units per UV unit (the square
 // root of its area over its UV area); times the Displacement slider's factor (0: off).
 function displacementScale(uvScale) {
   const size = sourceSize();
   if (!displacing() || !size || !viewer || !viewer.mesh) return 0;
-  return Number($("displacement").value) * Number(valueOf(option("strength"))) * viewer.mesh.worldPerUv / (size[0] * uvScale);
+  return Number($("displacement").value) * heightTexels * viewer.mesh.worldPerUv / (size[0] * uvScale);
 }
 
 function lightVector() {
@@ -455,6 +479,11 @@ async function draw() {
   draw2d();
 }
 
+function caption(id, text) {  // a caption changed only when its text does: no layout on every frame of an orbit
+  const el = $(id);
+  if (el.textContent !== text) el.textContent = text;
+}
+
 async function draw3d() {
   if (!viewer || !viewer.mesh) return;
   if (textureStale && (fileMap || mapImage) && !bakeActive) {
@@ -478,7 +507,7 @@ async function draw3d() {
     await viewer.draw({ ...s, shading: "vertex", scissor: [0, x] });
     await viewer.draw({ ...s, scissor: [x, 1] }, { clear: false });
     viewer.divider(x);
-    $("gl_caption").textContent = "Left of the wipe: the plane lit with its surface normal only. Right: with the map. Drag the light with alt-drag or the sliders.";
+    caption("gl_caption", "Left of the wipe: the plane lit with its surface normal only. Right: with the map. Drag the light with alt-drag or the sliders.");
   } else if (compareMode() !== "off" && !bakeActive) {  // A/B: A's map left of the middle (or everywhere), B's right
     const a = { ...s, normalSlot: "normalA" };
     if (compareMode() === "a") await viewer.draw(a);
@@ -487,19 +516,18 @@ async function draw3d() {
       await viewer.draw({ ...s, scissor: [0.5, 1] }, { clear: false });
       viewer.divider(0.5);
     }
-    $("gl_caption").textContent = `${viewer.mesh.name}:` + compareCaption(compareMode());
+    caption("gl_caption", `${viewer.mesh.name}:` + compareCaption(compareMode()));
   } else {
     const parts = ownParts();
     await viewer.draw(parts ? { ...s, parts } : s);
     const factors = parts ? "the materials' own factors" : `metallic ${s.metallic}, roughness ${s.roughness}`;
     const lit = s.lighting === "pbr" ? `PBR (${factors}, studio environment)` : "Blinn-Phong";
-    $("gl_caption").textContent = `${viewer.mesh.name}: ${viewer.mesh.triangles} triangles, ${lit}, ${s.shading}, frame ${s.frame}` +
+    caption("gl_caption", `${viewer.mesh.name}: ${viewer.mesh.triangles} triangles, ${lit}, ${s.shading}, frame ${s.frame}` +
       (s.debug ? `, showing ${$("debug").selectedOptions[0].textContent}` : "") + (s.ignoreW ? ", w ignored" : "") +
       (parts ? `, materials: ${$("materials").selectedOptions[0].textContent}` : "") +
       (fileMap ? `, normal map: ${fileMap.name}` : "") +
-      (s.displacement > 0 ? `, displaced by up to ${s.displacement.toPrecision(3)} (radius 1)` : "");
+      (s.displacement > 0 ? `, displaced by up to ${s.displacement.toPrecision(3)} (radius 1)` : ""));
   }
-  document.body.dataset.drawn = String(Number(document.body.dataset.drawn || 0) + 1);
 }
 
 function lightingControls() {  // the sliders that mean something for the chosen lighting
@@ -691,6 +719,7 @@ function wire() {
     });
     if (isSlider(o)) $(o.name + "_n").addEventListener("input", () => { $(o.name).value = $(o.name + "_n").value; refresh(); });
     $(o.name).addEventListener("change", record);
+    if (isSlider(o)) $(o.name).addEventListener("change", controlRests);
     if (isSlider(o)) $(o.name + "_n").addEventListener("change", record);
   }
   $("reset").addEventListener("click", () => { resetOptions(); record(); refresh(); });
@@ -860,7 +889,7 @@ async function download() {
 }
 
 // For tests and for the curious: the camera, the settings of a frame, and a way to draw one.
-window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh, undo, redo, model: () => userMesh };
+window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh, undo, redo, model: () => userMesh, viewer: () => viewer };
 
 async function main() {
   await loadState();

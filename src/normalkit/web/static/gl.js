@@ -276,6 +276,9 @@ export class Viewer {
     if (tex.emissive && !s.debug) defines.push("HAS_EMISSIVE_MAP");
     const displace = s.displacement > 0 && this.textures.height && tex.normal === this.textures[s.normalSlot || "normal"];
     if (displace) defines.push("HAS_DISPLACEMENT");  // the generated map's relief, on the mesh it is drawn on
+    defines.push(`LIGHTS_${Math.min(s.lights.length, 8)}`);  // the lights written out, not looped (lights.glsl)
+    if (s.lights.every((l) => l.position[3] === 0)) defines.push("LIGHTS_DIRECTIONAL");
+    if (s.extraDefines) defines.push(...s.extraDefines);  // a benchmark's variants
     if (m.alphaMode === "MASK") defines.push("ALPHA_MASK");
     if (m.doubleSided) defines.push("DOUBLE_SIDED");
     if (m.doubleSided) gl.disable(gl.CULL_FACE); else gl.enable(gl.CULL_FACE);
