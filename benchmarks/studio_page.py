@@ -1,6 +1,6 @@
 """The studio's page in Debian's Chromium (SwiftShader WebGL2 on the CPU), measured where a person feels it:
 
-- a control change to the new map painted, for a 1024² source (2D map view) and a 4096² source;
+- a control change to the new map painted, for a 1024² source (2D map view, and the 3D view) and a 4096² source;
 - a 2 s Strength drag on the 4096² source: the first reduced preview, how many were painted, and the full map
   after the drag stops;
 - upload of a 4096² PNG to its first preview painted;
@@ -169,6 +169,11 @@ def main() -> None:
                 page.click('[data-view="map"]')
                 page.wait_for_timeout(500)
                 lat1k = page.evaluate(LATENCY, [[8 + (i % 9) * 0.5 + i * 0.01 for i in range(30)]])
+                page.click('[data-view="3d"]')  # the same changes with the 3D view on screen (its canvas size)
+                page.wait_for_timeout(2000)
+                lat1k3d = page.evaluate(LATENCY, [[8 + (i % 9) * 0.5 + i * 0.013 for i in range(30)]])
+                page.click('[data-view="map"]')
+                page.wait_for_timeout(500)
                 page.select_option("#image", index=1)
                 page.dispatch_event("#image", "change")
                 page.wait_for_timeout(3000)
@@ -208,11 +213,13 @@ def main() -> None:
         proc.wait(timeout=30)
     q = lambda v, k: statistics.quantiles(v, n=10)[k - 1] if len(v) > 1 else v[0]  # noqa: E731
     if a.only_3d:
-        lat1k = lat4k = [float("nan")]
+        lat1k = lat1k3d = lat4k = [float("nan")]
         drag = {"inputs": 0, "first": float("nan"), "reducedPaints": 0, "full": float("nan"), "maxHandler": 0.0}
         first = float("nan")
     print(f"control change -> map painted, 1024² source: p50 {statistics.median(lat1k):.0f} ms, "
           f"p90 {q(lat1k, 9):.0f} ms ({len(lat1k)} changes)")
+    print(f"control change -> 3D view painted, 1024² source: p50 {statistics.median(lat1k3d):.0f} ms, "
+          f"p90 {q(lat1k3d, 9):.0f} ms ({len(lat1k3d)} changes)")
     print(f"control change -> map painted, 4096² source: p50 {statistics.median(lat4k):.0f} ms, "
           f"p90 {q(lat4k, 9):.0f} ms ({len(lat4k)} changes)")
     print(f"2 s Strength drag on the 4096² source ({drag['inputs']} input events, one per 16 ms): first reduced "

@@ -479,6 +479,10 @@ async function draw() {
   draw2d();
 }
 
+// The 3D view draws at half resolution while something moves (the view, or a slider of the map) and at full
+// resolution 150 ms after it stops.
+function settleSoon() { clearTimeout(idleTimer); idleTimer = setTimeout(() => { moving = false; draw(); }, 150); }
+
 function caption(id, text) {  // a caption changed only when its text does: no layout on every frame of an orbit
   const el = $(id);
   if (el.textContent !== text) el.textContent = text;
@@ -715,6 +719,7 @@ function wire() {
     $(o.name).addEventListener("input", () => {
       if (isSlider(o)) $(o.name + "_n").value = $(o.name).value;
       if (o.name === "y") draw();  // the 3D view reads the map in its convention
+      if (isSlider(o) && view === "3d") { moving = true; settleSoon(); }
       if (isSlider(o)) refreshLive(); else refresh();
     });
     if (isSlider(o)) $(o.name + "_n").addEventListener("input", () => { $(o.name).value = $(o.name + "_n").value; refresh(); });
@@ -831,7 +836,7 @@ function wire() {
   // 3D: orbit, pan, zoom, move the light (mouse, touch and pen through pointer events)
   const c = $("gl");
   let last = null;
-  const settle = () => { clearTimeout(idleTimer); idleTimer = setTimeout(() => { moving = false; draw(); }, 150); };
+  const settle = settleSoon;
   c.addEventListener("contextmenu", (e) => e.preventDefault());
   c.addEventListener("pointerdown", (e) => { last = [e.clientX, e.clientY, e.button, e.shiftKey, e.altKey]; c.setPointerCapture(e.pointerId); });
   c.addEventListener("pointermove", (e) => {
