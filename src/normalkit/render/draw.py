@@ -96,6 +96,8 @@ def features(mat: Material, mesh: Mesh, s: RenderSettings, *, environment: bool,
             defines.append("HAS_VERTEX_COLOR")
     if len(mesh.uvs) > 1 and any(b.ref.texcoord == 1 for b in bindings):
         defines.append("HAS_UV1")  # TEXCOORD_1 is interpolated only where a texture reads it
+    if bindings and len({shared_uv(b.ref, mesh) for b in bindings}) == 1:
+        defines.append("SHARED_UV")  # one set and transform for every texture: applied per vertex
     if mat.alpha_mode == "MASK":
         defines.append("ALPHA_MASK")
     if blend:
@@ -124,6 +126,11 @@ def features(mat: Material, mesh: Mesh, s: RenderSettings, *, environment: bool,
         defines.append("TONEMAP_" + s.tone().upper())
     return Features(tuple(defines), tuple(bindings), lit_by_environment,
                     brdf_lut=lit_by_environment or "ENERGY_COMPENSATION" in defines)
+
+
+def shared_uv(ref: TextureRef, mesh: Mesh) -> tuple:
+    """What a texture's UV is made of on this mesh: its set and its transform (hashable)."""
+    return (1 if ref.texcoord == 1 and len(mesh.uvs) > 1 else 0, tuple(np.asarray(ref.uv_matrix(), float).ravel()))
 
 
 def world_determinant(world: NDArray) -> float:
@@ -158,6 +165,9 @@ def uniforms(inst: Any, mat: Material, f: Features, s: RenderSettings, view: NDA
         out[b.prefix + "_set"] = 1 if b.ref.texcoord == 1 and len(inst.mesh.uvs) > 1 else 0
     if "SPECULAR_AA" in f.defines:
         out["u_view_rotation"] = np.asarray(view, float)[:3, :3]
+    if "SHARED_UV" in f.defines:
+        out["u_shared_uv"] = f.bindings[0].ref.uv_matrix()
+        out["u_shared_set"] = shared_uv(f.bindings[0].ref, inst.mesh)[0]
     if f.brdf_lut:
         out["u_brdf_lut"] = SAMPLERS["u_brdf_lut"]
     if f.environment:

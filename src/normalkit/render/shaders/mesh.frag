@@ -2,7 +2,7 @@
 // Lighting: Blinn-Phong (the lecture's, lighting.glsl) or, with LIGHTING_PBR, glTF's metallic-roughness
 // (brdf.glsl; HAS_ENVIRONMENT adds image-based light, ibl.glsl). Both read the same material.
 // Defines: HAS_NORMAL_MAP, HAS_BASE_COLOR_MAP, HAS_METALLIC_ROUGHNESS_MAP, HAS_OCCLUSION_MAP, HAS_EMISSIVE_MAP,
-//          HAS_VERTEX_COLOR, HAS_UV1 (a texture reads TEXCOORD_1), ALPHA_MASK, ALPHA_BLEND, FRAME_ORTHONORMAL, DOUBLE_SIDED,
+//          HAS_VERTEX_COLOR, HAS_UV1 (a texture reads TEXCOORD_1), SHARED_UV (one set and transform for all), ALPHA_MASK, ALPHA_BLEND, FRAME_ORTHONORMAL, DOUBLE_SIDED,
 //          LIGHTING_PBR, HAS_ENVIRONMENT, ENERGY_COMPENSATION, SPECULAR_AA, LIGHTS_0..8, LIGHTS_DIRECTIONAL, TONEMAP_NEUTRAL | TONEMAP_ACES, OUTPUT_LINEAR (float radiance out),
 //          NORMALS_FLAT | NORMALS_VERTEX | NORMALS_WORLD_SPACE (default: normal-mapped),
 //          AOV_NORMAL | AOV_TANGENT | AOV_BITANGENT | AOV_UV | AOV_NORMAL_MAP | AOV_INTERP_NORMAL | AOV_INTERP_TANGENT
@@ -22,7 +22,12 @@
 in vec3 v_world_position;
 in vec3 v_normal;
 in vec4 v_tangent;
+#if !defined(SHARED_UV) || defined(AOV_UV)
 in vec2 v_uv;
+#endif
+#ifdef SHARED_UV
+in vec2 v_shared_uv;  // every texture's UV, transformed per vertex (mesh.vert)
+#endif
 #ifdef HAS_UV1
 in vec2 v_uv1;    // only where a texture reads TEXCOORD_1 (each varying costs a software rasteriser)
 #endif
@@ -59,7 +64,9 @@ uniform float u_alpha_cutoff;
 out vec4 frag;
 
 vec2 texcoord(int set, mat3 transform) {
-#ifdef HAS_UV1
+#if defined(SHARED_UV)
+    return v_shared_uv;
+#elif defined(HAS_UV1)
     return (transform * vec3(set == 1 ? v_uv1 : v_uv, 1.0)).xy;
 #else
     return (transform * vec3(v_uv, 1.0)).xy;

@@ -26,7 +26,16 @@ uniform float u_displacement;
 out vec3 v_world_position;
 out vec3 v_normal;   // unit here, interpolated without normalising (the frame rule decides)
 out vec4 v_tangent;
+#if !defined(SHARED_UV) || defined(AOV_UV)
 out vec2 v_uv;
+#endif
+#ifdef SHARED_UV
+// Every texture of the draw reads one UV set through one transform (the usual case: no KHR_texture_transform):
+// the transform is applied here, per vertex, instead of per pixel for each texture. Affine, so the same UV.
+uniform mat3 u_shared_uv;
+uniform int u_shared_set;
+out vec2 v_shared_uv;
+#endif
 #ifdef HAS_UV1
 out vec2 v_uv1;
 #endif
@@ -46,7 +55,12 @@ void main() {
     float nn = dot(n, n), tt = dot(t, t);
     v_normal = nn > 0.0 ? n * inversesqrt(nn) : n;   // a missing tangent (zero) stays zero
     v_tangent = vec4(tt > 0.0 ? t * inversesqrt(tt) : t, a_tangent.w * u_det_sign);
+#if !defined(SHARED_UV) || defined(AOV_UV)
     v_uv = a_uv;
+#endif
+#ifdef SHARED_UV
+    v_shared_uv = (u_shared_uv * vec3(u_shared_set == 1 ? a_uv1 : a_uv, 1.0)).xy;
+#endif
 #ifdef HAS_UV1
     v_uv1 = a_uv1;
 #endif

@@ -278,6 +278,7 @@ export class Viewer {
     if (displace) defines.push("HAS_DISPLACEMENT");  // the generated map's relief, on the mesh it is drawn on
     defines.push(`LIGHTS_${Math.min(s.lights.length, 8)}`);  // the lights written out, not looped (lights.glsl)
     if (s.lights.every((l) => l.position[3] === 0)) defines.push("LIGHTS_DIRECTIONAL");
+    defines.push("SHARED_UV");  // every texture through m.uv on UV set 0: transformed per vertex (mesh.vert)
     if (s.extraDefines) defines.push(...s.extraDefines);  // a benchmark's variants
     if (m.alphaMode === "MASK") defines.push("ALPHA_MASK");
     if (m.doubleSided) defines.push("DOUBLE_SIDED");
@@ -336,6 +337,8 @@ export class Viewer {
       gl.uniformMatrix3fv(u(prefix + "_uv"), false, m.uv || IDENTITY3);
       gl.uniform1i(u(prefix + "_set"), 0);
     }
+    gl.uniformMatrix3fv(u("u_shared_uv"), false, m.uv || IDENTITY3);
+    gl.uniform1i(u("u_shared_set"), 0);
     gl.uniform1f(u("u_normal_scale"), m.normalScale ?? 1);
     if (displace) {
       gl.activeTexture(gl.TEXTURE7);
