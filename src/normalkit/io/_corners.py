@@ -111,9 +111,11 @@ def _corner_keys(fields: list[tuple[np.ndarray, np.ndarray]], corners: int) -> n
 
 
 def _same_rows(values: np.ndarray, index: np.ndarray, rep: np.ndarray) -> bool:
-    from ._weld import same_rows
-
-    return bool(same_rows(values, np.ascontiguousarray(index, np.int64), np.ascontiguousarray(rep, np.int64)))
+    """True when every corner's values equal those of its group's first corner ``rep`` (the hash's check). In
+    NumPy, not numba: loading a compiled kernel costs a fresh process about 1 s, the check 0.1 s."""
+    a, b = index, index[rep]
+    differ = a != b  # corners that point at the same value row are equal already
+    return bool(np.array_equal(values[a[differ]], values[b[differ]]))
 
 
 def _exact_ids(values: np.ndarray) -> np.ndarray:  # pragma: no cover - the collision fall-back

@@ -1,7 +1,7 @@
 """The FBX reading that runs in a child process: ``python -m normalkit.io._fbx_child MODEL.fbx OUT``.
 
 It parses MODEL.fbx with ufbx (its Python binding), converted by ufbx to glTF's axes (right-handed, +Y up) and
-metres, and writes what normalkit needs as plain arrays to ``OUT.npz`` and a description to ``OUT.json`` (or
+metres, and writes what normalkit needs as plain arrays to ``OUT/NAME.npy`` and a description to ``OUT.json`` (or
 ``{"error": ...}`` there for a file ufbx refuses). :mod:`normalkit.io.fbx` turns them into a Scene.
 
 Why a child process: ufbx 0.0.5's binding hands out the same cached wrapper for an element on every access
@@ -86,8 +86,8 @@ def attribute(arrays: dict, prefix: str, attr) -> bool:
         return False
     # a buffer: no copy through Python; float32 as normalkit keeps them (half the bytes to hand over)
     arrays[prefix + "_v"] = np.asarray(get(attr, "values"), np.float64).astype(np.float32)
-    index = get(attr, "indices")  # no buffer: fromiter is 3x faster than asarray here
-    arrays[prefix + "_i"] = np.fromiter(index, np.int64, count=len(index))
+    index = get(attr, "indices")  # no buffer: fromiter is 3x faster than asarray here; uint32 as ufbx holds them
+    arrays[prefix + "_i"] = np.fromiter(index, np.uint32, count=len(index))
     return True
 
 
@@ -137,7 +137,9 @@ def main(path: str, out: str) -> int:
     meta = {"nodes": nodes, "meshes": {str(k): v for k, v in meshes.items()},
             "textures": {str(k): v for k, v in textures.items()}, "unit_meters": float(get(settings, "unit_meters")),
             "axes": str(get(settings, "axes"))}
-    np.savez(out + ".npz", **arrays)
+    os.makedirs(out)  # one .npy file an array: read back without a zip's copies and checksums
+    for name, a in arrays.items():
+        np.save(os.path.join(out, name + ".npy"), a)
     with open(out + ".json", "w") as fh:
         json.dump(meta, fh)
     return 0

@@ -64,8 +64,7 @@ def read_fbx(path: Path) -> Scene:
         if "error" in meta:
             reason = str(meta["error"]).splitlines()[0][:300]
             raise NormalkitError(f"{p}: not a readable FBX file ({reason})")
-        with np.load(out + ".npz") as npz:
-            arrays = {k: npz[k] for k in npz.files}
+        arrays = {f.stem: np.load(f) for f in Path(out).glob("*.npy")}
     return _scene(p, meta, arrays)
 
 
