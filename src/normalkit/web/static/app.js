@@ -894,7 +894,7 @@ async function download() {
 }
 
 // For tests and for the curious: the camera, the settings of a frame, and a way to draw one.
-window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh, undo, redo, model: () => userMesh, viewer: () => viewer };
+window.studio = { camera, settings, draw, fixedSize: null, overrides: {}, refresh, undo, redo, model: () => userMesh };
 
 async function main() {
   await loadState();

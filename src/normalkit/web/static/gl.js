@@ -279,7 +279,6 @@ export class Viewer {
     defines.push(`LIGHTS_${Math.min(s.lights.length, 8)}`);  // the lights written out, not looped (lights.glsl)
     if (s.lights.every((l) => l.position[3] === 0)) defines.push("LIGHTS_DIRECTIONAL");
     defines.push("SHARED_UV");  // every texture through m.uv on UV set 0: transformed per vertex (mesh.vert)
-    if (s.extraDefines) defines.push(...s.extraDefines);  // a benchmark's variants
     if (m.alphaMode === "MASK") defines.push("ALPHA_MASK");
     if (m.doubleSided) defines.push("DOUBLE_SIDED");
     if (m.doubleSided) gl.disable(gl.CULL_FACE); else gl.enable(gl.CULL_FACE);
