@@ -886,6 +886,7 @@ def test_a_surface_maps_tab_shows_the_map_its_download_holds(page, tab, words):
                            timeout=30_000)
     shown = _flat(page)[..., :3]
     assert shown.std() > 2.0  # a map, not an empty view
+    assert np.abs(shown[..., 0] - shown[..., 1]).max() <= 1  # a grey map (and grey background), not the normal map
     page.select_option("#map", tab)
     page.dispatch_event("#map", "change")
     page.wait_for_function("(t) => document.getElementById('command').value.includes('--' + t + ' ')", arg=tab,

@@ -2,7 +2,7 @@
 // made from the options' one declaration (normalkit/generate/options.py): names, kinds, defaults, ranges, choices,
 // help and the control each one gets. No option is listed here. Every change asks the server for the map at full
 // resolution, dropping the request before it (AbortController here, a sequence number there), and the views draw it.
-import { Viewer } from "./gl.js";
+import { Viewer, base64Bytes } from "./gl.js";
 
 const $ = (id) => document.getElementById(id);
 const TOKEN = document.querySelector('meta[name="normalkit-token"]').content;
@@ -547,13 +547,6 @@ let userMesh = null;  // the user's model (its payload), listed in the Mesh drop
 let modelParts = null;  // its parts, each with its material's factors and GL textures ("the model's own")
 let modelTextures = [];
 
-function bytesOf(b64) {
-  const bin = atob(b64);
-  const out = new Uint8Array(bin.length);
-  for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
-  return out;
-}
-
 // The model's materials as the 3D view draws them: the file's images decoded by the browser (as stored: PNG
 // or JPEG; the server re-encodes others as PNG), colour textures sRGB, data textures linear, as `render` reads
 // them. Parts without a material get glTF's default (white, metallic 1, roughness 1).
@@ -562,7 +555,7 @@ async function modelMaterials(payload) {
   modelTextures = [];
   if (!payload.parts || !payload.materials) return null;
   const images = await Promise.all((payload.images || []).map((im) => im && createImageBitmap(
-    new Blob([bytesOf(im.data)], { type: im.mime }), { colorSpaceConversion: "none", premultiplyAlpha: "none" })));
+    new Blob([base64Bytes(im.data)], { type: im.mime }), { colorSpaceConversion: "none", premultiplyAlpha: "none" })));
   const made = new Map();
   const tex = (i, srgb) => {
     if (i === null || i === undefined || !images[i]) return null;

@@ -52,11 +52,15 @@ function uvMatrix(scale) {  // TextureRef.uv_matrix for a plain scale: column-ma
   return new Float32Array([scale[0], 0, 0, 0, scale[1], 0, 0, 0, 1]);
 }
 
-function decode(b64, Type) {
+export function base64Bytes(b64) {  // the server's base64 arrays and images, as bytes
   const bin = atob(b64);
   const bytes = new Uint8Array(bin.length);
   for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
-  return new Type(bytes.buffer);
+  return bytes;
+}
+
+function decode(b64, Type) {
+  return new Type(base64Bytes(b64).buffer);
 }
 
 // ------------------------------------------------------------------ the renderer
