@@ -6,14 +6,17 @@ STAMP  := $(VENV)/.installed
 # Debian packages, each installed only when what it provides is missing:
 #   EGL + Mesa (headless OpenGL), GEGL (a peer in tests), node + npm (the Khronos glTF validator in tests),
 #   Chromium (the studio's page tests, through Playwright with executable_path=/usr/bin/chromium),
-#   NVIDIA Texture Tools 2 (nvcompress/nvdecompress: a second DDS reader in tests, a peer in benchmarks)
+#   NVIDIA Texture Tools 2 (nvcompress/nvdecompress: a second DDS reader in tests, a peer in benchmarks),
+#   Blender (writes FBX from the shared models in tests, whose licences keep them out of the repository; the
+#   bake and mesh benchmarks' peer)
 NEED_EGL  := $(shell ls /usr/lib/*/libEGL.so.1 /usr/lib/*/libEGL_mesa.so.0 >/dev/null 2>&1 || echo libegl1 libegl-mesa0 libgl1-mesa-dri)
 NEED_GEGL := $(shell command -v gegl >/dev/null || echo gegl)
 NEED_NODE := $(shell command -v node >/dev/null && command -v npm >/dev/null || echo nodejs npm)
 NEED_VENV := $(shell $(PYTHON) -c 'import ensurepip' 2>/dev/null || echo python3-venv)
 NEED_CHROMIUM := $(shell command -v chromium >/dev/null || echo chromium)
 NEED_NVTT := $(shell command -v nvdecompress >/dev/null || echo libnvtt-bin)
-DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT))
+NEED_BLENDER := $(shell command -v blender >/dev/null || echo blender)
+DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT) $(NEED_BLENDER))
 
 .PHONY: demo test lint typecheck unit fuzz bench sysdeps clean
 

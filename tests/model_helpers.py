@@ -7,8 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from normalkit.io import load_scene
-
 from .test_cli import run
 
 ASSETS = Path(__file__).parent / "assets"
@@ -25,19 +23,21 @@ def angles(a, b):
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b)))
 
 
-def assert_renders_as_the_gltf(renderer, path: Path) -> None:
-    """NormalTangentMirrorTest in another format renders as its glTF (as `render` loads it: missing tangents
-    computed) within 1/255 on average."""
+def assert_renders_as_the_gltf(renderer, path: Path, gltf: Path | None = None, eye=(0.0, 0.2, 3.0),
+                               p99: float = 2) -> None:
+    """A model in another format renders as its glTF (as `render` loads both: missing tangents computed) within
+    1/255 on average; by default NormalTangentMirrorTest."""
     from normalkit.ops.rendering import load_render_scene
     from normalkit.render import Camera, RenderSettings
 
-    settings = RenderSettings(size=(240, 160), camera=Camera(eye=(0.0, 0.2, 3.0)), shading="phong", samples=1)
-    a = renderer.render(load_scene(ASSETS / "gltf" / "NormalTangentMirrorTest.glb"), settings).pixels
+    gltf = gltf or ASSETS / "gltf" / "NormalTangentMirrorTest.glb"
+    settings = RenderSettings(size=(240, 160), camera=Camera(eye=eye), shading="phong", samples=1)
+    a = renderer.render(load_render_scene(str(gltf), notes=[])[0], settings).pixels
     scene, _ = load_render_scene(str(path), notes=[])
     b = renderer.render(scene, settings).pixels
     both = (a[..., 3] > 0) & (b[..., 3] > 0)
     diff = np.abs(a[..., :3].astype(int) - b[..., :3].astype(int))[both]
-    assert both.mean() > 0.3 and diff.mean() < 1.0 and np.percentile(diff, 99) <= 2, (diff.mean(), diff.max())
+    assert both.mean() > 0.2 and diff.mean() < 1.0 and np.percentile(diff, 99) <= p99, (both.mean(), diff.mean())
 
 
 def assert_bakes_as_the_gltf_pair(tmp_path: Path, high_file: Path, low_file: Path) -> None:

@@ -4,6 +4,8 @@ ASCII files for units and axes."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -33,6 +35,63 @@ def test_a_blender_fbx_reads_as_blender_held_it_and_as_the_gltf_it_came_from():
     assert angles(fbx.normals[corners], gltf.normals[g]).max() < 0.01
     assert angles(fbx.tangents[corners, :3], gltf.tangents[g, :3]).max() < 0.01
     assert np.array_equal(fbx.tangents[corners, 3], gltf.tangents[g, 3]) and (gltf.tangents[g, 3] < 0).sum() > 80
+
+
+@pytest.fixture(scope="module")
+def blender_export(tmp_path_factory):
+    """``blender_export(GLB)``: (FBX, NPZ) that Blender writes for a model now (tests/tools/blender_fbx.py), for
+    the shared models whose licence keeps them out of the repository (DamagedHelmet is CC BY-NC)."""
+    import shutil
+    import subprocess
+
+    blender = shutil.which("blender")
+    tool = Path(__file__).parent / "tools" / "blender_fbx.py"
+
+    def export(glb: Path) -> tuple[Path, Path]:
+        if blender is None:
+            pytest.skip("Blender is not installed (make sysdeps installs Debian's)")
+        out = tmp_path_factory.mktemp("blender")
+        fbx, npz = out / (glb.stem + ".fbx"), out / (glb.stem + ".blender.npz")
+        res = subprocess.run([blender, "-b", "--factory-startup", "--python", str(tool), "--", str(glb), str(fbx),
+                              str(npz)], capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0 and fbx.is_file() and npz.is_file(), res.stdout[-2000:] + res.stderr[-2000:]
+        return fbx, npz
+
+    return export
+
+
+def test_blenders_damaged_helmet_fbx_reads_and_renders_as_its_gltf(asset, renderer, blender_export):
+    """DamagedHelmet through Blender's FBX exporter (tests/tools/blender_fbx.py): the corners as Blender held
+    them, the glTF's positions and UVs, its images byte for byte (base colour, normal map, emission), and the
+    render of the glTF. Blender keeps custom normals in a compressed form (its normals are up to 0.44 degrees
+    from the glTF's), and its exporter wrote 6 of the 46,356 corners' tangents differently from its own
+    calc_tangents (where normalkit's MikkTSpace agrees with calc_tangents): both are what the file holds."""
+    import hashlib
+
+    gltf_path = asset("DamagedHelmet.glb")
+    fbx_path, npz_path = blender_export(gltf_path)
+    scene = load_scene(fbx_path)
+    fbx, gltf = world_mesh(scene), world_mesh(load_scene(gltf_path))
+    blender = np.load(npz_path)
+    corners, g = fbx.faces.reshape(-1), gltf.faces.reshape(-1)
+    assert len(corners) == len(blender["sign"]) == len(g) == 46356
+    assert np.abs(fbx.positions[corners] - blender["position"]).max() < 1e-5
+    assert np.abs(fbx.positions[corners] - gltf.positions[g]).max() < 1e-5
+    assert np.abs(fbx.uvs[0][corners] - gltf.uvs[0][g]).max() < 1e-6
+    assert angles(fbx.normals[corners], blender["normal"]).max() < 0.01
+    assert angles(fbx.normals[corners], gltf.normals[g]).max() < 0.5
+    off = angles(fbx.tangents[corners, :3], blender["tangent"]) > 0.01
+    assert off.sum() <= 6 and np.array_equal(fbx.tangents[corners, 3], blender["sign"])
+    mat = scene.materials[fbx.material]
+    digest = {k: hashlib.sha256(scene.images[getattr(mat, k).image].data).hexdigest()
+              for k in ("base_color_texture", "normal_texture", "emissive_texture")}
+    g_scene = load_scene(gltf_path)
+    g_mat = g_scene.materials[0]
+    assert digest == {k: hashlib.sha256(g_scene.images[getattr(g_mat, k).image].data).hexdigest() for k in digest}
+    assert mat.emissive == (1.0, 1.0, 1.0) and mat.emissive_strength == 1.0
+    # what the FBX carries (base colour, normal map, emission; Blender writes no metallic-roughness or
+    # occlusion texture) lit alike
+    assert_renders_as_the_gltf(renderer, fbx_path, gltf_path, eye=(0.0, 0.3, 3.2), p99=3)
 
 
 def test_info_and_tangents_read_fbx(tmp_path):

@@ -71,6 +71,9 @@ def material_info(mat, textures: dict, arrays: dict) -> dict:
     if normal_tex is None:  # Maya/Max write it as the FBX "NormalMap" (or a bump) slot
         normal_tex = get(slot(fbx, "normal_map"), "texture")
     bv = get(base, "value_vec4")
+    emission = slot(pbr, "emission_color")
+    ev = get(emission, "value_vec4")
+    strength = slot(pbr, "emission_factor")
     return {
         "name": str(get(mat, "name")),
         "base_color": [bv.x, bv.y, bv.z, bv.w] if bool(get(base, "has_value")) else [1.0, 1.0, 1.0, 1.0],
@@ -78,6 +81,9 @@ def material_info(mat, textures: dict, arrays: dict) -> dict:
         "normal_texture": texture_info(normal_tex, textures, arrays),
         "roughness": float(get(slot(pbr, "roughness"), "value_vec4").x),
         "metallic": float(get(slot(pbr, "metalness"), "value_vec4").x),
+        "emission": [ev.x, ev.y, ev.z] if bool(get(emission, "has_value")) else [0.0, 0.0, 0.0],
+        "emission_factor": float(get(strength, "value_vec4").x) if bool(get(strength, "has_value")) else 1.0,
+        "emission_texture": texture_info(get(emission, "texture"), textures, arrays),
     }
 
 

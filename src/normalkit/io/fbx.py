@@ -11,7 +11,8 @@ What is read, and how it maps to glTF's conventions (docs/conventions.md, "FBX")
   UV flip and the tangent handedness once. Every UV set is kept, in order; the tangents and binormals the file
   holds (Blender's exporter writes MikkTSpace ones with "Tangent Space") become glTF TANGENT.
 - Materials: the name, the base colour and its texture (FBX's texture replaces the colour: a textured base
-  colour has glTF factor 1), the normal map (Maya's and Max's "NormalMap" slot
+  colour has glTF factor 1), the emission colour, its texture and factor (the factor as glTF's
+  KHR_materials_emissive_strength), the normal map (Maya's and Max's "NormalMap" slot
   too), roughness and metalness; textures embedded in the file are read from it, external ones from the model's
   folder only (a path that leaves it is refused).
 """
@@ -108,15 +109,20 @@ def _scene(p: Path, meta: dict, arrays: dict) -> Scene:
             uv_name = meta["textures"][str(nt["texture"])].get("uv_set", "") if nt else ""
             normal = image(nt)
             base = image(m.get("base_texture"))
+            glow = image(m.get("emission_texture"))
             mat_index.append(len(materials))
             # FBX: a texture on a slot replaces its colour (glTF multiplies them): a textured slot's factor is 1
             factor = [1.0, 1.0, 1.0, m["base_color"][3]] if base is not None else m["base_color"]
+            emissive = [1.0, 1.0, 1.0] if glow is not None else m["emission"]
             materials.append(Material(
                 name=m["name"], base_color=tuple(factor),  # type: ignore[arg-type]
                 base_color_texture=None if base is None else TextureRef(base),
                 normal_texture=None if normal is None else TextureRef(
                     normal, texcoord=sets.index(uv_name) if uv_name in sets else 0),
-                roughness=float(np.clip(m["roughness"], 0, 1)), metallic=float(np.clip(m["metallic"], 0, 1))))
+                roughness=float(np.clip(m["roughness"], 0, 1)), metallic=float(np.clip(m["metallic"], 0, 1)),
+                emissive=tuple(float(c) for c in emissive),  # type: ignore[arg-type]
+                emissive_texture=None if glow is None else TextureRef(glow),
+                emissive_strength=max(0.0, float(m["emission_factor"]))))
         prefix = f"m{mesh_key}_"
         own = {key[len(prefix):]: v for key, v in arrays.items() if key.startswith(prefix)}
         made[mesh_key] = corner_meshes(p, info["name"], own, len(info["uv_sets"]), mat_index)
