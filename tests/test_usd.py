@@ -146,3 +146,117 @@ def test_usd_written_with_its_textures_renders_as_the_gltf(renderer, tmp_path):
     assert not list(tmp_path.glob(".t.*"))  # no temporary left
     code, _, err = run("tangents", str(src), "-o", str(tmp_path / "t.usda"))
     assert code == 2 and "exists" in err
+
+
+MATERIAL = """#usda 1.0
+def Mesh "quad" (prepend apiSchemas = ["MaterialBindingAPI"])
+{{
+    int[] faceVertexCounts = [4]
+    int[] faceVertexIndices = [0, 1, 2, 3]
+    point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+    texCoord2f[] primvars:st = [(0, 0), (1, 0), (1, 1), (0, 1)] (interpolation = "vertex")
+    rel material:binding = </M>
+}}
+def Material "M"
+{{
+    token outputs:surface.connect = </M/S.outputs:surface>
+    def Shader "S"
+    {{
+        uniform token info:id = "UsdPreviewSurface"
+        color3f inputs:emissiveColor = (0.25, 0.5, 1)
+        float inputs:roughness.connect = </M/A.outputs:{rough}>
+        float inputs:metallic.connect = </M/B.outputs:{metal}>
+        float inputs:occlusion.connect = </M/B.outputs:{occ}>
+        token outputs:surface
+    }}
+    def Shader "A"
+    {{
+        uniform token info:id = "UsdUVTexture"
+        asset inputs:file = @a.png@
+        float4 inputs:scale = (0.5, 1, 1, 1)
+        float outputs:r
+        float outputs:g
+    }}
+    def Shader "B"
+    {{
+        uniform token info:id = "UsdUVTexture"
+        asset inputs:file = @{b}@
+        float outputs:r
+        float outputs:g
+        float outputs:b
+    }}
+}}
+"""
+
+
+def test_usd_float_textures_become_gltfs_metallic_roughness_and_occlusion(tmp_path):
+    """UsdPreviewSurface reads roughness, metallic and occlusion from any channel of any file; glTF reads them
+    from G, B (one image) and R: the channels are packed into new images, the texture's scale is the factor, and
+    the values read are the ones the file's channels hold."""
+    from normalkit.io import decode_image_bytes, write_image
+
+    rng = np.random.default_rng(5)
+    a, b = rng.integers(0, 256, (8, 8, 3), np.uint8), rng.integers(0, 256, (8, 8, 3), np.uint8)
+    write_image(tmp_path / "a.png", a)
+    write_image(tmp_path / "b.png", b)
+    p = tmp_path / "m.usda"
+    p.write_text(MATERIAL.format(rough="r", metal="g", occ="b", b="b.png"))
+    scene = load_scene(p)
+    mat = scene.materials[world_mesh(scene).material]
+    assert mat.emissive == (0.25, 0.5, 1.0) and mat.emissive_texture is None
+    assert mat.roughness == 0.5 and mat.metallic == 1.0  # A's scale on r, B's default scale
+    mr = scene.images[mat.metallic_roughness_texture.image].pixels
+    assert np.array_equal(mr[..., 1], a[..., 0]) and np.array_equal(mr[..., 2], b[..., 1])
+    occ = scene.images[mat.occlusion_texture.image]
+    occ = occ.pixels if occ.pixels is not None else decode_image_bytes(occ.data)
+    assert np.array_equal(occ[..., 0], b[..., 2])
+    # one file's G and B, as three.js writes them: that image as stored, nothing packed
+    p.write_text(MATERIAL.format(rough="g", metal="b", occ="r", b="a.png").replace("(0.5, 1, 1, 1)", "(1, 1, 1, 1)"))
+    scene = load_scene(p)
+    mat = scene.materials[0]
+    assert mat.metallic_roughness_texture.image == mat.occlusion_texture.image
+    assert all(im.pixels is None for im in scene.images) and len(scene.images) == 1
+    # textures of different sizes cannot share glTF's image: refused, naming the file
+    write_image(tmp_path / "c.png", np.zeros((4, 4, 3), np.uint8))
+    p.write_text(MATERIAL.format(rough="r", metal="g", occ="b", b="c.png"))
+    code, _, err = run("info", str(p))
+    assert code == 2 and str(p) in err and "differ in size" in err and len(err.strip().splitlines()) == 1
+
+
+def test_threejs_damaged_helmet_usdz_reads_and_renders_as_its_gltf(asset, renderer, tmp_path):
+    """DamagedHelmet written by three.js's USDZExporter now (tests/tools/three_usdz.py; the model's licence
+    keeps it out of the repository): its geometry is the glTF's, its UsdPreviewSurface has all five maps (the
+    roughness and metallic inputs read one file's G and B, glTF's image), and it renders as the glTF in PBR
+    (three.js re-encodes the images as JPEG: within 1/255 on average)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if not (Path(__file__).parents[1] / ".venv" / "npm" / "node_modules" / "three").is_dir():
+        pytest.skip("three.js (npm) is not installed")
+    pytest.importorskip("playwright")
+    gltf_path = asset("DamagedHelmet.glb")
+    out = tmp_path / "DamagedHelmet.usdz"
+    res = subprocess.run([sys.executable, str(Path(__file__).parent / "tools" / "three_usdz.py"), str(gltf_path),
+                          str(out)], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and out.is_file(), res.stderr[-2000:]
+    scene = load_scene(out)
+    usd, gltf = world_mesh(scene), world_mesh(load_scene(gltf_path))
+    a, b = usd.faces.reshape(-1), gltf.faces.reshape(-1)
+    assert np.abs(usd.positions[a] - gltf.positions[b]).max() < 1e-5
+    assert np.abs(usd.uvs[0][a] - gltf.uvs[0][b]).max() < 1e-6
+    assert angles(usd.normals[a], gltf.normals[b]).max() < 0.01
+    mat = scene.materials[usd.material]
+    slots = ("base_color_texture", "normal_texture", "metallic_roughness_texture", "occlusion_texture",
+             "emissive_texture")
+    assert all(getattr(mat, s) is not None for s in slots) and all(im.pixels is None for im in scene.images)
+    assert (mat.metallic, mat.roughness, mat.emissive) == (1.0, 1.0, (1.0, 1.0, 1.0))
+    from normalkit.ops.rendering import load_render_scene
+    from normalkit.render import Camera, RenderSettings
+
+    settings = RenderSettings(size=(240, 240), camera=Camera(eye=(0.0, 0.3, 3.2)), shading="pbr", samples=1)
+    x = renderer.render(load_render_scene(str(gltf_path), notes=[])[0], settings).pixels
+    y = renderer.render(load_render_scene(str(out), notes=[])[0], settings).pixels
+    both = (x[..., 3] > 0) & (y[..., 3] > 0)
+    diff = np.abs(x[..., :3].astype(int) - y[..., :3].astype(int))[both]
+    assert both.mean() > 0.3 and diff.mean() < 1.0 and np.percentile(diff, 99) <= 4, (diff.mean(), diff.max())

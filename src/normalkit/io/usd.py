@@ -6,8 +6,10 @@ its normals (the ``primvars:normals`` primvar over the ``normals`` attribute, an
 texture-coordinate primvars (``st`` first, then the others by name, indexed or not, any interpolation), a
 ``primvars:tangents`` (float4, w the handedness: what :func:`write_usd` writes), the transform to the world,
 the stage's up axis and ``metersPerUnit`` (to glTF's Y-up metres), and the bound ``UsdPreviewSurface``:
-``diffuseColor`` (value or texture), ``roughness``, ``metallic`` and the ``normal`` texture with its UV set (the
-``UsdPrimvarReader_float2`` feeding it). Corners become vertices as :mod:`normalkit.io._corners` says (the v
+``diffuseColor``, ``emissiveColor``, ``roughness``, ``metallic`` and ``occlusion`` (values or textures: the
+channel a float input reads and its texture's ``scale``; roughness and metallic become glTF's one
+metallic-roughness image, packed when they are not one file's G and B) and the ``normal`` texture with its UV
+set (the ``UsdPrimvarReader_float2`` feeding it). Corners become vertices as :mod:`normalkit.io._corners` says (the v
 flip of ``st`` included). A mesh with a subdivision
 scheme is read as its control cage (not subdivided). Layers and textures outside the model's folder (or its
 .usdz package) are refused before the stage is composed.
@@ -219,11 +221,13 @@ def _material(p: Path, prim, materials: list, images: list, mat_of: dict, image_
     if key in mat_of:
         return mat_of[key]
     surface = bound.ComputeSurfaceSource()[0]
-    values: dict = {"base_color": (1.0, 1.0, 1.0, 1.0), "roughness": 0.5, "metallic": 0.0}
+    values: dict = {"base_color": (1.0, 1.0, 1.0, 1.0), "roughness": 0.5, "metallic": 0.0, "emissive": (0.0, 0.0, 0.0),
+                    "occlusion": 1.0}
     sets: list[str] = []
     textures: dict[str, tuple[int, str] | None] = {}
+    reads: dict[str, tuple[str, float]] = {}  # a float input's texture: the channel read and its scale
     if surface and surface.GetIdAttr().Get() == "UsdPreviewSurface":
-        for name in ("diffuseColor", "normal", "roughness", "metallic", "opacity"):
+        for name in ("diffuseColor", "emissiveColor", "normal", "occlusion", "roughness", "metallic", "opacity"):
             inp = surface.GetInput(name)
             if not inp:
                 continue
@@ -234,26 +238,77 @@ def _material(p: Path, prim, materials: list, images: list, mat_of: dict, image_
                     textures[name] = _texture(p, shader, images, image_of)
                     if textures[name] is not None:
                         sets.append(textures[name][1])  # type: ignore[index]
+                        channel = str(src[1]) if str(src[1]) in ("r", "g", "b", "a") else "r"
+                        sc = shader.GetInput("scale").Get() if shader.GetInput("scale") else None
+                        reads[name] = (channel, 1.0 if sc is None else float(sc["rgba".index(channel)]))
             elif inp.Get() is not None:
                 v = inp.Get()
                 if name == "diffuseColor":
                     values["base_color"] = (float(v[0]), float(v[1]), float(v[2]), 1.0)
-                elif name in ("roughness", "metallic"):
+                elif name == "emissiveColor":
+                    values["emissive"] = (float(v[0]), float(v[1]), float(v[2]))
+                elif name in ("roughness", "metallic", "occlusion"):
                     values[name] = float(np.clip(v, 0, 1))
-    base, normal = textures.get("diffuseColor"), textures.get("normal")
+    base, normal, glow = textures.get("diffuseColor"), textures.get("normal"), textures.get("emissiveColor")
     normal_scale = 1.0
     if normal is not None:  # a UsdUVTexture's scale (2k, 2k, 2, 1): glTF's normal scale k on x and y
         shader = UsdShade.Shader(surface.GetInput("normal").GetConnectedSource()[0].GetPrim())
         sc = shader.GetInput("scale").Get() if shader.GetInput("scale") else None
         if sc is not None and float(sc[2]) != 0:
             normal_scale = float(sc[0]) / float(sc[2])
+    mr = _metallic_roughness(p, textures, reads, values, images)
+    occlusion = textures.get("occlusion")
+    if occlusion is not None and reads["occlusion"][0] != "r":  # glTF's occlusion is the red channel
+        occlusion = (_channels(p, images, {0: (occlusion[0], reads["occlusion"][0])}), occlusion[1])
     mat = Material(name=bound.GetPrim().GetName(), base_color=values["base_color"] if base is None else (1, 1, 1, 1),
                    base_color_texture=None if base is None else TextureRef(base[0]),
                    normal_texture=None if normal is None else TextureRef(normal[0], scale=normal_scale),
-                   roughness=values["roughness"], metallic=values["metallic"])
+                   roughness=values["roughness"], metallic=values["metallic"],
+                   metallic_roughness_texture=None if mr is None else TextureRef(mr),
+                   occlusion_texture=None if occlusion is None else TextureRef(occlusion[0]),
+                   emissive=values["emissive"] if glow is None else (1.0, 1.0, 1.0),
+                   emissive_texture=None if glow is None else TextureRef(glow[0]))
     mat_of[key] = (len(materials), sets)
     materials.append(mat)
     return mat_of[key]
+
+
+def _metallic_roughness(p: Path, textures: dict, reads: dict, values: dict, images: list) -> int | None:
+    """glTF's metallic-roughness image (roughness in G, metalness in B) for UsdPreviewSurface's two float inputs.
+    The image as stored where both read one file's G and B (three.js writes them so); else one packed from the
+    channels they read (an input without a texture: 255 there, its value as glTF's factor). Sets the factors."""
+    rough, metal = textures.get("roughness"), textures.get("metallic")
+    if rough is None and metal is None:
+        return None
+    for name, tex in (("roughness", rough), ("metallic", metal)):
+        values[name] = reads[name][1] if tex is not None else values[name]
+    if (rough is not None and metal is not None and rough[0] == metal[0]
+            and reads["roughness"][0] == "g" and reads["metallic"][0] == "b"):
+        return int(rough[0])
+    return _channels(p, images, {1: (rough[0], reads["roughness"][0]) if rough else None,
+                              2: (metal[0], reads["metallic"][0]) if metal else None})
+
+
+def _channels(p: Path, images: list, picks: dict) -> int:
+    """A new RGB image whose channel c is channel picks[c] = (image, "r"|"g"|"b"|"a") of an existing image (255
+    where picks[c] is None or absent): glTF packs what USD reads from separate channels or files."""
+    from .images import decode_image_bytes
+
+    planes: dict[int, np.ndarray] = {}
+    for c, pick in picks.items():
+        if pick is not None:
+            px = decode_image_bytes(images[pick[0]].data, what=f"{p}: texture {images[pick[0]].name}")
+            px = px[..., None] if px.ndim == 2 else px
+            planes[c] = px[..., min("rgba".index(pick[1]), px.shape[-1] - 1)]
+    shape = next(iter(planes.values())).shape
+    if any(pl.shape != shape for pl in planes.values()):
+        raise NormalkitError(f"{p}: the textures one material reads for roughness, metallic or occlusion differ in "
+                             "size")
+    out = np.full(shape + (3,), 255, np.uint8)
+    for c, pl in planes.items():
+        out[..., c] = pl if pl.dtype == np.uint8 else (pl.astype(np.float64) / 257.0).round().astype(np.uint8)
+    images.append(ImageData(b"", "image/png", "packed", pixels=out))
+    return len(images) - 1
 
 
 def _texture(p: Path, shader, images: list, image_of: dict) -> tuple[int, str] | None:
