@@ -5,9 +5,10 @@
   after the drag stops;
 - upload of a 4096² PNG to its first preview painted;
 - the 3D view orbiting a 65,024-triangle sphere with a normal map at 1280x720 (and at the half resolution the
-  page uses while the view moves), in each shading model beside three.js's (npm `three`, the same maps, sphere
-  and size, in the same browser and run): Blinn-Phong against MeshPhongMaterial, metallic-roughness with
-  image-based light against MeshStandardMaterial with a PMREM environment (RoomEnvironment).
+  page uses while the view moves), in each shading model beside three.js's (npm `three`, the same maps, sphere,
+  camera path and size, in the same browser and run, interleaved in three rounds, medians): Blinn-Phong against
+  MeshPhongMaterial, metallic-roughness with image-based light against MeshStandardMaterial with a PMREM
+  environment (RoomEnvironment).
 
     .venv/bin/python benchmarks/studio_page.py [--frames 40] [--only-3d]
 """
@@ -120,9 +121,13 @@ window.orbit = async (frames, kind) => {
   scene.environment = kind === "pbr" ? environment : null;
   ambient.visible = kind === "phong";
   const gl = renderer.getContext(), px = new Uint8Array(4);
-  let a = 0;
+  // the studio's camera: 3.4 from the centre, 15 degrees up, 2 degrees of azimuth a frame from 20
+  let a = 20 * Math.PI / 180;
+  const e = 15 * Math.PI / 180;
   const draw = () => {
-    a += 0.035; camera.position.set(3.4 * Math.sin(a), 0.9, 3.4 * Math.cos(a)); camera.lookAt(0, 0, 0);
+    a += 2 * Math.PI / 180;
+    camera.position.set(3.4 * Math.sin(a) * Math.cos(e), 3.4 * Math.sin(e), 3.4 * Math.cos(a) * Math.cos(e));
+    camera.lookAt(0, 0, 0);
     renderer.render(scene, camera); gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
   };
   draw();
@@ -189,7 +194,6 @@ def main() -> None:
             page.select_option("#image", index=2)  # rocks, as the three.js page gets them
             page.dispatch_event("#image", "change")
             page.wait_for_timeout(3000)
-            ours = {k: page.evaluate(ORBIT, [a.frames, False, k]) for k in ("phong", "pbr")}
             ours_half = page.evaluate(ORBIT, [a.frames, True, "phong"])
             import urllib.request
 
@@ -205,7 +209,14 @@ def main() -> None:
             tp = b.new_page(viewport={"width": 1400, "height": 800})
             tp.goto(base + "/index.html")
             tp.wait_for_function("window.ready === true", timeout=120_000)
-            three = {k: tp.evaluate("([n, k]) => window.orbit(n, k)", [a.frames, k]) for k in ("phong", "pbr")}
+            # interleaved, three rounds, medians: the machine's speed drifts by more than the difference
+            runs: dict[str, dict[str, list[float]]] = {w: {"phong": [], "pbr": []} for w in ("ours", "three")}
+            for _ in range(3):
+                for k in ("phong", "pbr"):
+                    runs["ours"][k].append(page.evaluate(ORBIT, [a.frames, False, k]))
+                    runs["three"][k].append(tp.evaluate("([n, k]) => window.orbit(n, k)", [a.frames, k]))
+            ours = {k: statistics.median(v) for k, v in runs["ours"].items()}
+            three = {k: statistics.median(v) for k, v in runs["three"].items()}
             srv.shutdown()
             b.close()
     finally:
