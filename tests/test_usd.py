@@ -135,14 +135,15 @@ def test_broken_usd_files_are_refused_with_one_line(tmp_path):
 
 def test_usd_written_with_its_textures_renders_as_the_gltf(renderer, tmp_path):
     """`tangents -o x.usdz` packs the textures (UsdUtils); `-o x.usda` writes them beside it in x_textures/:
-    both read back with the normal map and render as the glTF they came from."""
+    both read back with their maps and render as the glTF they came from."""
     src = ASSETS / "gltf" / "NormalTangentMirrorTest.glb"
     for name in ("t.usdz", "t.usda"):
         out = tmp_path / name
         code, _, err = run("tangents", str(src), "-o", str(out))
         assert code == 0, err
         assert_renders_as_the_gltf(renderer, out)
-    assert sorted(p.name for p in (tmp_path / "t_textures").iterdir()) == ["image1.png", "image2.png"]
+    # its metallic-roughness and occlusion share image0, written once
+    assert sorted(p.name for p in (tmp_path / "t_textures").iterdir()) == ["image0.png", "image1.png", "image2.png"]
     assert not list(tmp_path.glob(".t.*"))  # no temporary left
     code, _, err = run("tangents", str(src), "-o", str(tmp_path / "t.usda"))
     assert code == 2 and "exists" in err
@@ -260,3 +261,50 @@ def test_threejs_damaged_helmet_usdz_reads_and_renders_as_its_gltf(asset, render
     both = (x[..., 3] > 0) & (y[..., 3] > 0)
     diff = np.abs(x[..., :3].astype(int) - y[..., :3].astype(int))[both]
     assert both.mean() > 0.3 and diff.mean() < 1.0 and np.percentile(diff, 99) <= 4, (diff.mean(), diff.max())
+
+
+def test_usd_written_keeps_every_material_map_and_factor(tmp_path, renderer):
+    """`write_usd` writes glTF's whole metallic-roughness material (base colour, emission, normal, occlusion,
+    roughness and metalness, each with its factor as the texture's scale, occlusion's strength as scale and
+    bias): read back, the same material, and the same PBR render as the scene written."""
+    from normalkit.io.usd import write_usd
+    from normalkit.mesh import uv_sphere
+    from normalkit.ops.rendering import load_render_scene
+    from normalkit.render import Camera, RenderSettings
+    from normalkit.scene import ImageData, Instance, Material, Scene, TextureRef
+    from normalkit.tangents import compute_tangents
+
+    rng = np.random.default_rng(3)
+    images = [ImageData(b"", "image/png", f"i{i}", pixels=rng.integers(0, 256, (16, 16, 3), np.uint8))
+              for i in range(5)]
+    flat = np.zeros((16, 16, 3), np.uint8) + np.array([128, 128, 255], np.uint8)
+    flat[::2, ::3] = (160, 110, 240)
+    images[2].pixels = flat
+    mat = Material(name="all", base_color=(0.5, 0.8, 1.0, 1.0), base_color_texture=TextureRef(0),
+                   emissive=(0.2, 0.1, 0.05), emissive_strength=2.0, emissive_texture=TextureRef(1),
+                   normal_texture=TextureRef(2, scale=0.5), occlusion_texture=TextureRef(3, scale=0.25),
+                   metallic_roughness_texture=TextureRef(4), roughness=0.7, metallic=0.3)
+    mesh, _ = compute_tangents(uv_sphere(16, 32).with_(material=0))
+    scene = Scene(instances=[Instance(mesh, np.eye(4))], materials=[mat], images=images)
+    out = write_usd(tmp_path / "m.usda", scene)
+    back = load_scene(out)
+    got = back.materials[0]
+    assert np.allclose(got.base_color, mat.base_color) and np.allclose(got.emissive, (0.4, 0.2, 0.1))
+    assert (got.roughness, got.metallic) == pytest.approx((0.7, 0.3))
+    assert got.normal_texture.scale == pytest.approx(0.5) and got.occlusion_texture.scale == pytest.approx(0.25)
+    assert got.metallic_roughness_texture is not None and got.emissive_texture is not None
+    from normalkit.io import decode_image_bytes
+
+    for k, i in (("base_color_texture", 0), ("occlusion_texture", 3), ("metallic_roughness_texture", 4)):
+        data = back.images[getattr(got, k).image]
+        px = data.pixels if data.pixels is not None else decode_image_bytes(data.data)
+        assert np.array_equal(px[..., :3], images[i].pixels), k
+    write_gltf_scene = tmp_path / "m.glb"
+    from normalkit.io import write_gltf
+
+    write_gltf(write_gltf_scene, scene)
+    settings = RenderSettings(size=(160, 160), camera=Camera(eye=(0.0, 0.5, 3.0)), shading="pbr", samples=1)
+    a = renderer.render(load_render_scene(str(write_gltf_scene), notes=[])[0], settings).pixels
+    b = renderer.render(load_render_scene(str(out), notes=[])[0], settings).pixels
+    diff = np.abs(a[..., :3].astype(int) - b[..., :3].astype(int))[(a[..., 3] > 0) & (b[..., 3] > 0)]
+    assert diff.mean() < 0.5 and diff.max() <= 2, (diff.mean(), diff.max())

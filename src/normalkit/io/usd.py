@@ -226,6 +226,7 @@ def _material(p: Path, prim, materials: list, images: list, mat_of: dict, image_
     sets: list[str] = []
     textures: dict[str, tuple[int, str] | None] = {}
     reads: dict[str, tuple[str, float]] = {}  # a float input's texture: the channel read and its scale
+    scales: dict[str, tuple[float, ...]] = {}  # each texture's scale (rgba): glTF's factor times the texture
     if surface and surface.GetIdAttr().Get() == "UsdPreviewSurface":
         for name in ("diffuseColor", "emissiveColor", "normal", "occlusion", "roughness", "metallic", "opacity"):
             inp = surface.GetInput(name)
@@ -241,6 +242,7 @@ def _material(p: Path, prim, materials: list, images: list, mat_of: dict, image_
                         channel = str(src[1]) if str(src[1]) in ("r", "g", "b", "a") else "r"
                         sc = shader.GetInput("scale").Get() if shader.GetInput("scale") else None
                         reads[name] = (channel, 1.0 if sc is None else float(sc["rgba".index(channel)]))
+                        scales[name] = (1.0, 1.0, 1.0, 1.0) if sc is None else tuple(float(c) for c in sc)
             elif inp.Get() is not None:
                 v = inp.Get()
                 if name == "diffuseColor":
@@ -260,13 +262,15 @@ def _material(p: Path, prim, materials: list, images: list, mat_of: dict, image_
     occlusion = textures.get("occlusion")
     if occlusion is not None and reads["occlusion"][0] != "r":  # glTF's occlusion is the red channel
         occlusion = (_channels(p, images, {0: (occlusion[0], reads["occlusion"][0])}), occlusion[1])
-    mat = Material(name=bound.GetPrim().GetName(), base_color=values["base_color"] if base is None else (1, 1, 1, 1),
+    mat = Material(name=bound.GetPrim().GetName(),
+                   base_color=values["base_color"] if base is None else scales["diffuseColor"],  # type: ignore[arg-type]
                    base_color_texture=None if base is None else TextureRef(base[0]),
                    normal_texture=None if normal is None else TextureRef(normal[0], scale=normal_scale),
                    roughness=values["roughness"], metallic=values["metallic"],
                    metallic_roughness_texture=None if mr is None else TextureRef(mr),
-                   occlusion_texture=None if occlusion is None else TextureRef(occlusion[0]),
-                   emissive=values["emissive"] if glow is None else (1.0, 1.0, 1.0),
+                   occlusion_texture=None if occlusion is None else TextureRef(occlusion[0],
+                                                                               scale=reads["occlusion"][1]),
+                   emissive=values["emissive"] if glow is None else scales["emissiveColor"][:3],  # type: ignore[arg-type]
                    emissive_texture=None if glow is None else TextureRef(glow[0]))
     mat_of[key] = (len(materials), sets)
     materials.append(mat)
@@ -366,8 +370,10 @@ def write_usd(path: str | os.PathLike, scene: Scene, *, overwrite: bool = False)
     """Write the scene as USD: .usda (text) or .usdc/.usd (binary) with its textures in ``<stem>_textures/``
     beside it, or .usdz (one package, made by UsdUtils). Y-up, metres, one Xform and Mesh per instance
     (triangles; normals and ``st`` per vertex; ``primvars:tangents`` float4, w the handedness; subdivision
-    "none"), each material a UsdPreviewSurface with its factors and its base colour and normal textures (the
-    normal one with scale 2 and bias -1, times glTF's normal scale in x and y). Nothing is left half-written."""
+    "none"), each material a UsdPreviewSurface with its factors and textures: base colour and emission (sRGB, the
+    factor as the texture's scale), normal (scale 2 and bias -1, times glTF's normal scale in x and y),
+    occlusion (R, its strength as scale and bias), roughness and metalness (G and B of glTF's one image, the
+    factors as scales). Nothing is left half-written."""
     import shutil
     import tempfile
 
@@ -404,7 +410,7 @@ def write_usd(path: str | os.PathLike, scene: Scene, *, overwrite: bool = False)
 
 def _write_textures(scene: Scene, folder: Path) -> dict[int, str]:
     """The images the materials use, as files (their own bytes, or PNG of in-memory pixels): index -> name."""
-    used = sorted({ref.image for m in scene.materials for ref in (m.base_color_texture, m.normal_texture)
+    used = sorted({ref.image for m in scene.materials for _, ref, _ in _texture_slots(m)
                    if ref is not None and 0 <= ref.image < len(scene.images)})
     names: dict[int, str] = {}
     for i in used:
@@ -424,6 +430,32 @@ def _write_textures(scene: Scene, folder: Path) -> dict[int, str]:
     return names
 
 
+def _texture_slots(material: Material) -> list[tuple[str, TextureRef | None, str]]:
+    """UsdPreviewSurface's inputs a glTF material's textures feed: (input, texture, the output it reads)."""
+    mr = material.metallic_roughness_texture
+    return [("diffuseColor", material.base_color_texture, "rgb"), ("emissiveColor", material.emissive_texture, "rgb"),
+            ("normal", material.normal_texture, "rgb"), ("occlusion", material.occlusion_texture, "r"),
+            ("roughness", mr, "g"), ("metallic", mr, "b")]
+
+
+def _texture_scale_bias(slot: str, material: Material, ref: TextureRef) -> tuple[tuple | None, tuple | None]:
+    """A UsdUVTexture's scale and bias for glTF's factors: the normal's rgb * 2 - 1 (times the normal scale on x
+    and y), occlusion 1 + strength (r - 1), the other factors as scale (a texture replaces the input's value)."""
+    if slot == "normal":
+        k = float(ref.scale)
+        return (2 * k, 2 * k, 2.0, 1.0), (-k, -k, -1.0, 0.0)
+    if slot == "occlusion":
+        s = float(ref.scale)
+        return (s, s, s, 1.0), (1 - s, 1 - s, 1 - s, 0.0)
+    if slot == "emissiveColor":
+        e = [float(c) * float(material.emissive_strength) for c in material.emissive]
+        return (*e, 1.0), None
+    if slot == "diffuseColor":
+        return tuple(float(c) for c in material.base_color), None
+    f = float(material.roughness if slot == "roughness" else material.metallic)
+    return (f, f, f, 1.0), None
+
+
 def _write_stage(layer: Path, scene: Scene, texture_paths: dict[int, str]) -> None:
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
@@ -441,7 +473,9 @@ def _write_stage(layer: Path, scene: Scene, texture_paths: dict[int, str]) -> No
         shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*material.base_color[:3]))
         shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(material.roughness))
         shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(float(material.metallic))
-        for slot, ref in (("diffuseColor", material.base_color_texture), ("normal", material.normal_texture)):
+        glow = tuple(float(c) * float(material.emissive_strength) for c in material.emissive)
+        shader.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*glow))
+        for slot, ref, channel in _texture_slots(material):
             if ref is None or ref.image not in texture_paths:
                 continue
             reader = UsdShade.Shader.Define(stage, f"{where}/{slot}_st")
@@ -454,17 +488,20 @@ def _write_stage(layer: Path, scene: Scene, texture_paths: dict[int, str]) -> No
             tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
             tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
             tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
-            if slot == "normal":  # rgb * 2 - 1, glTF's normal scale on x and y
-                k = float(ref.scale)
-                tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("raw")
-                tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(2 * k, 2 * k, 2, 1))
-                tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(-k, -k, -1, 0))
+            srgb = slot in ("diffuseColor", "emissiveColor")
+            tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("sRGB" if srgb else "raw")
+            scale, bias = _texture_scale_bias(slot, material, ref)
+            if scale is not None:
+                tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*scale))
+            if bias is not None:
+                tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*bias))
+            if channel == "rgb":
                 out = tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-                shader.CreateInput("normal", Sdf.ValueTypeNames.Normal3f).ConnectToSource(out)
+                kind = Sdf.ValueTypeNames.Normal3f if slot == "normal" else Sdf.ValueTypeNames.Color3f
             else:
-                tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("sRGB")
-                out = tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-                shader.GetInput("diffuseColor").ConnectToSource(out)
+                out = tex.CreateOutput(channel, Sdf.ValueTypeNames.Float)
+                kind = Sdf.ValueTypeNames.Float
+            (shader.GetInput(slot) or shader.CreateInput(slot, kind)).ConnectToSource(out)
         mat.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
         mats.append(mat)
     for k, inst in enumerate(scene.instances):
