@@ -16,7 +16,7 @@ NEED_VENV := $(shell $(PYTHON) -c 'import ensurepip' 2>/dev/null || echo python3
 NEED_CHROMIUM := $(shell command -v chromium >/dev/null || echo chromium)
 NEED_NVTT := $(shell command -v nvdecompress >/dev/null || echo libnvtt-bin)
 NEED_BLENDER := $(shell command -v blender >/dev/null || echo blender)
-DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT) $(NEED_BLENDER))
+DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT))
 
 .PHONY: demo test lint typecheck unit fuzz bench sysdeps clean
 
@@ -41,6 +41,15 @@ sysdeps:
 			(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(DEB_MISSING) >/dev/null) \
 				|| echo "warning: could not install $(DEB_MISSING); tests that need them will skip"; \
 		else echo "note: not installed (tests that need them will skip): $(DEB_MISSING)"; fi; \
+	fi
+	@# Blender apart: the largest, and only some tests use it (a failure here leaves the others installed)
+	@if [ -n "$(NEED_BLENDER)" ]; then \
+		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+			echo "installing Debian packages: blender"; \
+			( (DEBIAN_FRONTEND=noninteractive apt-get install -y -qq blender >/dev/null 2>&1 || (apt-get update -qq && \
+			   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq blender >/dev/null)) ) \
+				|| echo "warning: could not install blender; the tests that need it will skip"; \
+		else echo "note: not installed (tests that need it will skip): blender"; fi; \
 	fi
 
 demo: sysdeps $(STAMP)
