@@ -4,7 +4,8 @@
 
 The GLB is written by normalkit (a UV sphere with MikkTSpace tangents); the FBX is Blender 3.4's export of
 that GLB (tests/tools/blender_fbx.py: tangents on, as an artist exports), made once in the run's temporary
-folder. Times are `normalkit.io.load_scene` medians (FBX: the child process that parses with ufbx included).
+folder. Times are `normalkit.io.load_scene` medians (FBX: the child process that parses with ufbx included), and
+the median of ufbx's parse alone, the part no reader on ufbx can avoid.
 """
 
 from __future__ import annotations
@@ -56,6 +57,13 @@ def main() -> int:
             print(f"{path.suffix}: {path.stat().st_size / 1e6:.1f} MB, {tris} triangles, load_scene median "
                   f"{times[path.suffix]:.3f} s")
         print(f"FBX / GLB: {times['.fbx'] / times['.glb']:.2f}x (goal <= 2x)")
+        # the floor of any reader built on ufbx: its parse alone (ufbx.load_file, as the child calls it)
+        code = ("import time, ufbx; t = time.perf_counter(); ufbx.load_file(__import__('sys').argv[1], "
+                "ignore_animation=True, load_external_files=False); print(time.perf_counter() - t)")
+        parse = statistics.median(float(subprocess.run([sys.executable, "-c", code, str(fbx)], check=True,
+                                                         capture_output=True, text=True).stdout)
+                                  for _ in range(args.repeat))
+        print(f"ufbx's parse alone: {parse:.3f} s = {parse / times['.glb']:.1f}x GLB's whole load")
     return 0
 
 
