@@ -298,3 +298,34 @@ def test_bc5_beats_etcpaks_on_every_kind_of_map(kind):
     peer = etcpak.compress_bc5(np.ascontiguousarray(_rgba8(n)).tobytes(), 128, 128)
     theirs = angular_error(n, texels_to_normals(decode_level(peer, 128, 128, "bc5")))
     assert ours[0] < theirs[0] and ours[1] <= theirs[1] * 1.02, (ours, theirs)
+
+
+def test_kth_smallest_is_numpys_partition_on_every_kind_of_array():
+    """The p99 of every report comes from kth_smallest's radix select: the value np.partition gives, for arrays
+    with duplicates (a flat map's angles, where np.partition is slow), negatives, signed zeros, infinities and
+    NaNs, at every k."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from normalkit.maps.compress import kth_smallest
+
+    size = 70_000  # above the size where the radix select takes over
+    specials = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 1e-45, -1e-45, 3.4e38, 1.0, 1.0], np.float32)
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.integers(0, 2**31 - 1), st.sampled_from(["normal", "few", "specials", "flat"]), st.floats(0, 1))
+    def check(seed, kind, q):
+        rng = np.random.default_rng(seed)
+        if kind == "normal":
+            v = rng.standard_normal(size).astype(np.float32)
+        elif kind == "few":
+            v = rng.choice(np.float32([0.5, 0.25, -2.0]), size)
+        elif kind == "specials":
+            v = rng.choice(specials, size)
+        else:  # mostly one value, as a flat map's angles
+            v = np.where(rng.random(size) < 0.995, np.float32(0.0123), rng.random(size).astype(np.float32))
+        k = int(q * (size - 1))
+        want, got = np.partition(v, k)[k], kth_smallest(v, k)
+        assert (np.isnan(want) and np.isnan(got)) or want == got, (kind, k, want, got)
+
+    check()

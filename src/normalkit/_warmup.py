@@ -38,6 +38,9 @@ def warm_up(log: IO[str] | None = None) -> float:
     v = np.ones((4, 4, 3), np.float32)
     renormalize_kernel(v, np.empty_like(v))
     encode_bc5(v / np.sqrt(np.float32(3)), measure=True)
+    from .maps.compress import kth_smallest
+
+    kth_smallest(np.zeros(1 << 16, np.float32), 0)  # the p99 of large maps' reports
 
     ambient_occlusion(np.zeros((4, 4), np.float32), strength=1.0, radius=2, directions=4)
     encode(np.zeros((2, 2, 3), np.float32), bits=16)

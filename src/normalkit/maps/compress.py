@@ -157,8 +157,37 @@ def degrees_summary(deg: NDArray) -> tuple[float, float, float]:
     """(mean, p99, max) of per-texel angles in degrees."""
     deg = np.asarray(deg).ravel()
     k = int(round(0.99 * (deg.size - 1)))
-    p99 = float(np.partition(deg, k)[k])
+    p99 = float(kth_smallest(deg, k))
     return float(deg.mean(dtype=np.float64)), p99, float(deg.max())
+
+
+def kth_smallest(values: NDArray, k: int) -> float:
+    """The k-th smallest (from 0) of an array, as ``np.partition(values, k)[k]`` gives it, in linear time
+    whatever the values: a large float32 array by a radix select on its bits (the 16 high bits counted, then the
+    16 low bits of the values in the k-th's bin: ``normalkit.maps._select.bits_histogram``), other arrays by
+    ``np.partition``. np.partition's introselect takes 2-3 s on a 4096² map of mostly equal angles (a flat
+    map's); the radix select 0.05 s on any map (tests/test_compress.py checks both agree)."""
+    v = np.ascontiguousarray(np.asarray(values).ravel())
+    if not 0 <= k < v.size:
+        raise NormalkitError(f"k: {k} is outside 0 .. {v.size - 1}")
+    if v.dtype != np.float32 or v.size < 1 << 16:
+        return np.partition(v, k)[k]
+    from ._select import bits_histogram
+
+    bits = v.view(np.uint32)
+    # IEEE order as unsigned order: negatives reversed (all bits flipped), positives above them (sign bit set);
+    # NaNs land above +inf, where np.partition puts them too
+    counts = np.zeros(1 << 16, np.int64)
+    bits_histogram(bits, -1, counts)
+    cum = np.cumsum(counts)
+    b = int(np.searchsorted(cum, k, side="right"))
+    k -= int(cum[b - 1]) if b else 0
+    counts[:] = 0
+    bits_histogram(bits, b, counts)
+    c = int(np.searchsorted(np.cumsum(counts), k, side="right"))
+    found = np.uint32((b << 16) | c)
+    raw = ~found if not found >> np.uint32(31) else found & np.uint32(0x7FFFFFFF)
+    return np.array([raw], np.uint32).view(np.float32)[0]
 
 
 def compress(normals: NDArray, fmt: str, *, mips: bool = False, quality: str = "normal", measure: str = "all",
