@@ -122,10 +122,24 @@ def test_a_bake_from_a_usdz_pair_is_the_bake_from_its_gltf_pair(tmp_path):
     assert_bakes_as_the_gltf_pair(tmp_path, USD / "rock_high.usdz", USD / "rock_low.usdz")
 
 
+MESH_OF_TYPES = """#usda 1.0
+def Mesh "q"
+{{
+    int[] faceVertexCounts = [3]
+    {indices} faceVertexIndices = [0, 1, 2]
+    {points} points = [{values}]
+}}
+"""
+
+
 def test_broken_usd_files_are_refused_with_one_line(tmp_path):
     whole = (USD / "rock_low.usdz").read_bytes()
     cases = {"truncated.usdz": whole[: len(whole) // 2], "garbage.usdc": b"PXR-USDC" + bytes(100), "empty.usda": b"",
-             "text.usda": b"#usda 1.0\ndef Mesh \"m\" { int[] faceVertexCounts = [3]\n"}
+             "text.usda": b"#usda 1.0\ndef Mesh \"m\" { int[] faceVertexCounts = [3]\n",
+             # attributes of a type USD does not know, or of strings (found by the fuzz suite's random run)
+             "unregistered.usda": MESH_OF_TYPES.format(indices="inx[]", points="point3f[]",
+                                                       values="(0, 0, 0), (1, 0, 0), (0, 1, 0)").encode(),
+             "strings.usda": MESH_OF_TYPES.format(indices="int[]", points="string[]", values='"a", "b", "c"').encode()}
     for name, data in cases.items():
         p = tmp_path / name
         p.write_bytes(data)

@@ -139,6 +139,19 @@ def _interpolated(p: Path, name: str, values: np.ndarray, indices: np.ndarray | 
     return values, idx.astype(np.int64)
 
 
+def _values(p: Path, what: str, value, dtype, width: int = 0) -> np.ndarray:
+    """An attribute's value as an array of ``dtype``: (N,) for width 0, (N, width) for a width, (N, its own width)
+    for -1 (None is empty). A value of another kind (a string, an unregistered type a damaged layer declares) is
+    refused with one line naming the attribute."""
+    try:
+        a = np.asarray(value if value is not None else [], dtype)
+        if width == 0:
+            return a.reshape(-1)
+        return a.reshape(len(a), -1) if width < 0 else a.reshape(-1, width)
+    except (TypeError, ValueError):
+        raise NormalkitError(f"{p}: {what}: holds {type(value).__name__} values, not numbers") from None
+
+
 def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
     from pxr import UsdGeom
 
@@ -146,9 +159,9 @@ def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
 
     mesh = UsdGeom.Mesh(prim)
     where = f"{prim.GetPath()}"
-    points = np.asarray(mesh.GetPointsAttr().Get() or [], np.float64).reshape(-1, 3)
-    counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get() or [], np.int64)
-    corners = np.asarray(mesh.GetFaceVertexIndicesAttr().Get() or [], np.int64)
+    points = _values(p, f"{where} points", mesh.GetPointsAttr().Get(), np.float64, 3)
+    counts = _values(p, f"{where} faceVertexCounts", mesh.GetFaceVertexCountsAttr().Get(), np.int64)
+    corners = _values(p, f"{where} faceVertexIndices", mesh.GetFaceVertexIndicesAttr().Get(), np.int64)
     if len(points) == 0 or len(counts) == 0:
         return None
     if counts.sum() != len(corners) or (counts < 0).any() or len(corners) > MAX_CORNERS:
@@ -168,9 +181,8 @@ def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
         values = pv.Get()
         if values is None:
             return None
-        values = np.asarray(values, np.float64)
-        values = values.reshape(len(values), -1)
-        indices = np.asarray(pv.GetIndices(), np.int64) if pv.IsIndexed() else None
+        values = _values(p, f"{where} {pv.GetName()}", values, np.float64, -1)
+        indices = _values(p, f"{where} {pv.GetName()} indices", pv.GetIndices(), np.int64) if pv.IsIndexed() else None
         return _interpolated(p, f"{where} {pv.GetName()}", values, indices, pv.GetInterpolation(), counts, corners)
 
     normals = None
@@ -178,7 +190,7 @@ def _mesh(p: Path, prim, mi: int | None, sets: list[str]):
     if pv and pv.HasValue():
         normals = primvar(pv)
     elif mesh.GetNormalsAttr().HasValue():
-        values = np.asarray(mesh.GetNormalsAttr().Get(), np.float64).reshape(-1, 3)
+        values = _values(p, f"{where} normals", mesh.GetNormalsAttr().Get(), np.float64, 3)
         normals = _interpolated(p, f"{where} normals", values, None, mesh.GetNormalsInterpolation(), counts, corners)
     if normals is not None:
         arrays["nrm_v"], arrays["nrm_i"] = normals[0].astype(np.float32), normals[1]
