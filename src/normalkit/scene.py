@@ -10,6 +10,11 @@ from numpy.typing import NDArray
 
 from .mesh import Mesh
 
+#: the scenes ``render`` draws by name (normalkit.scenes builds them)
+BUILTIN_SCENES = ("rocks-sphere", "brick-wall", "brick-wall-geometry", "cube")
+#: the mesh files normalkit reads (normalkit.io.meshes.LOADERS reads them)
+MESH_SUFFIXES = (".gltf", ".glb", ".fbx", ".usd", ".usda", ".usdc", ".usdz", ".obj", ".ply")
+
 
 @dataclass
 class TextureRef:
@@ -130,6 +135,10 @@ class Scene:
     lights: list[Light] = field(default_factory=list)  #: the file's punctual lights, placed in the world
     document: Any = None  #: the pygltflib.GLTF2 this came from, kept so a rewrite keeps everything else
     path: str = ""
+    #: the lighting its materials were made for, what ``render`` uses unless told: "pbr" where the file's
+    #: materials are metallic-roughness (glTF; USD's UsdPreviewSurface; FBX through ufbx's PBR reading of
+    #: Blender's, Maya's and Max's materials), "phong" for the lecture's scenes and files without materials
+    shading: str = "phong"
 
     def unique_meshes(self) -> dict[tuple[int, int], Mesh]:
         """Each source primitive once (several nodes may place the same one)."""

@@ -12,11 +12,11 @@ import numpy as np
 
 from .generate import normals_from_height
 from .mesh import Mesh, brick_wall_geometry, cube, plane, uv_sphere
-from .scene import ImageData, Instance, Material, Scene, TextureRef
+from .scene import BUILTIN_SCENES, ImageData, Instance, Material, Scene, TextureRef
 from .tangents import compute_tangents
 from .textures import bricks, rocks
 
-BUILTIN = ("rocks-sphere", "brick-wall", "brick-wall-geometry", "cube")
+BUILTIN = BUILTIN_SCENES  # declared with the scene objects, where importing is cheap
 
 
 @lru_cache(maxsize=4)

@@ -62,6 +62,43 @@ def group_jobs(jobs: Sequence[Job], *, workers: int) -> list[list[Job]]:
     return groups
 
 
+def _real(path: str) -> str:
+    return path if is_url(path) else os.path.realpath(local(path))
+
+
+def waves(jobs: Sequence[Job], *, where: str = "batch") -> list[list[Job]]:
+    """The jobs in waves: a job whose input is another job's output runs in a later wave than that job (a
+    manifest row that converts what an earlier row generates). A circle of such rows is refused, naming them."""
+    writer = {_real(j.output): j for j in jobs}
+    needs = {j.key: [writer[f] for f in map(_real, j.files) if f in writer and writer[f] is not j] for j in jobs}
+    level: dict[str, int] = {}
+
+    def depth(j: Job, path: tuple[int, ...]) -> int:
+        if j.key in level:
+            return level[j.key]
+        if j.row in path:
+            rows = " -> ".join(f"row {r}" for r in (*path[path.index(j.row):], j.row))
+            raise NormalkitError(f"{where}: {rows}: each needs the output of the next; no row can run first")
+        level[j.key] = d = max((depth(d, (*path, j.row)) + 1 for d in needs[j.key]), default=0)
+        return d
+
+    for j in jobs:
+        depth(j, ())
+    out: list[list[Job]] = [[] for _ in range(max(level.values(), default=-1) + 1)]
+    for j in jobs:
+        out[level[j.key]].append(j)
+    return out
+
+
+def _unmade(job: Job, failed: dict[str, Result]) -> Result | None:
+    """A "failed" result for a job whose input another job of the batch should have written but did not."""
+    for f in job.files:
+        r = failed.get(_real(f))
+        if r is not None:
+            return Result(job.key, job.row, job.output, "failed", f"{f}: not made (row {r.row} failed)")
+    return None
+
+
 def default_ledger(jobs: Sequence[Job], manifest: str | None = None) -> Path:
     """Beside the outputs: in their common folder (or beside the manifest when they are URLs)."""
     folders = [os.path.dirname(os.path.abspath(local(j.output))) for j in jobs if not is_url(j.output)]
@@ -145,9 +182,10 @@ def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, res
                   file=err)
     todo = [j for j in jobs if not (resume and ledger is not None and ledger.is_done(j))]
     skipped = len(jobs) - len(todo)
-    # an output the ledger knows was written by this batch before (with --resume it may be redone)
-    ours = set(ledger.records) if (resume and ledger is not None) else set()
-    existing = [j.output for j in todo if j.key not in ours and _exists(j.output)]
+    # with --resume, an output this batch wrote before may be redone: one the ledger records, and, once the batch
+    # has a ledger, one whose line a crash or a second interrupt kept from being written
+    resumed = resume and ledger is not None and (bool(ledger.records) or ledger.path.exists())
+    existing = [] if resumed else [j.output for j in todo if _exists(j.output)]
     if existing and not force:
         more = f" and {len(existing) - 3} more" if len(existing) > 3 else ""
         raise NormalkitError(f"{', '.join(existing[:3])}{more}: already exist" +
@@ -168,29 +206,58 @@ def run_jobs(jobs: Sequence[Job], *, executor, ledger: Ledger | None = None, res
     for j in todo:
         if not is_url(j.output):
             Path(local(j.output)).parent.mkdir(parents=True, exist_ok=True)
-    groups = group_jobs(todo, workers=getattr(executor, "workers", 0) or 2)
+    workers = getattr(executor, "workers", 0) or 2
+    stages = waves(todo)
     print(f"{len(todo)} job(s) on {executor.name}" + (f", {skipped} already done" if skipped else "") +
-          (f"; dashboard {executor.dashboard}" if executor.dashboard else ""), file=err, flush=True)
+          (f" in {len(stages)} waves (rows that read other rows' outputs wait for them)" if len(stages) > 1 else "")
+          + (f"; dashboard {executor.dashboard}" if executor.dashboard else ""), file=err, flush=True)
     by_key = {j.key: j for j in todo}
     failures: list[Result] = []
+    unmade: dict[str, Result] = {}  # output -> the failed result of the job that should have written it
+    finished = 0
     progress = _Progress(len(todo), err)
     interrupted = True
+
     def take(results: list[Result]) -> None:
+        nonlocal finished
         for r in results:
             if ledger is not None:
                 ledger.record(by_key[r.key], r)
+            finished += 1
             if r.status != "done":
                 failures.append(r)
+                unmade[_real(r.output)] = r
         progress.update(results)
 
     try:
-        for results in executor.results(groups, retries=retries):
-            take(results)
+        for stage in stages:
+            ready = []
+            for j in stage:
+                gone = _unmade(j, unmade)
+                if gone is None:
+                    ready.append(j)
+                else:
+                    take([gone])
+            for results in executor.results(group_jobs(ready, workers=workers), retries=retries):
+                take(results)
         interrupted = False
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: record what the running jobs finish, then stop
-        for results in executor.drain():
-            take(results)
-        raise
+    except KeyboardInterrupt as first:  # Ctrl-C or SIGTERM: record what the running jobs finish, then stop
+        exc: BaseException = first
+        running = executor.running()
+        print(f"\ninterrupted: waiting for {running} running job(s) to finish and be recorded; the queued ones "
+              "are dropped (interrupt again to stop them at once)", file=err, flush=True)
+        try:
+            for results in executor.drain():
+                take(results)
+        except KeyboardInterrupt as again:
+            executor.close(cancel=True, kill=True)
+            exc = again
+        print(f"interrupted: {finished} of {len(todo)} job(s) finished and are in the ledger"
+              + (f" {ledger.path}" if ledger is not None else "") + f"; {len(todo) - finished} not done. "
+              "`--resume` runs what is left (and redoes a job whose output exists but is not in the ledger)",
+              file=err, flush=True)
+        exc.reported = True  # type: ignore[attr-defined]  # main() says nothing more
+        raise exc from None
     finally:
         progress.close()
         executor.close(cancel=interrupted)

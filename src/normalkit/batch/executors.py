@@ -3,6 +3,7 @@ processes). Both take groups of jobs and yield each group's results as it finish
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -19,55 +20,78 @@ def _crashed(group: Sequence[Job], exc: BaseException) -> list[Result]:
 
 
 def _worker_init() -> None:
+    """A worker ends its job when the driver says so: SIGTERM (and SIGHUP) stop it with its temporary files
+    removed; Ctrl-C at the terminal, which reaches every process of the group, is the driver's to handle (it lets
+    the running jobs finish, and stops them only at a second one)."""
+    import signal
+
     from .._signals import install_signal_handlers
 
     install_signal_handlers()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class LocalExecutor:
-    """Worker processes on this machine (spawned: numba's threads do not survive a fork)."""
+    """Worker processes on this machine (spawned: numba's threads do not survive a fork). Only as many groups as
+    there are workers are handed to the pool at a time, so that after an interrupt nothing queued starts."""
 
     def __init__(self, workers: int | None = None):
         self.workers = workers or os.cpu_count() or 1
         self.name = f"{self.workers} local process(es)"
         self.dashboard = None
         self._pool: ProcessPoolExecutor | None = None
-        self._pending: set = set()
+        self._running: dict = {}  # future -> (group, tries): handed to the pool
+        self._queued: list = []  # (group, tries) not handed out yet
+
+    def _submit(self, threads: int) -> None:
+        assert self._pool is not None
+        while self._queued and len(self._running) < self.workers:
+            group, tries = self._queued.pop(0)
+            self._running[self._pool.submit(run_group, group, threads)] = (group, tries)
 
     def results(self, groups: Sequence[list[Job]], *, retries: int = 0) -> Iterator[list[Result]]:
-        workers = min(self.workers, len(groups)) or 1
-        threads = max(1, (os.cpu_count() or 1) // workers)  # a worker's share of the cores for its kernels
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_worker_init)
-        futures = {self._pool.submit(run_group, g, threads): (g, 0) for g in groups}
-        self._pending = set(futures)  # not yet handed out: what drain() waits for after an interrupt
-        while self._pending:
-            done, _ = wait(self._pending, return_when="FIRST_COMPLETED")
+        threads = max(1, (os.cpu_count() or 1) // self.workers)  # a worker's share of the cores for its kernels
+        if self._pool is None and groups:
+            self._pool = ProcessPoolExecutor(max_workers=min(self.workers, len(groups)),
+                                             mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init)
+        self._queued = [(g, 0) for g in groups]
+        self._submit(threads)
+        while self._running:
+            done, _ = wait(list(self._running), return_when="FIRST_COMPLETED")
             for fut in done:
-                self._pending.discard(fut)
-                group, tries = futures.pop(fut)
+                group, tries = self._running.pop(fut)
                 exc = fut.exception()
                 if exc is None:
                     yield fut.result()
                 elif tries < retries and not isinstance(exc, KeyboardInterrupt):
-                    again = self._pool.submit(run_group, group, threads)
-                    futures[again] = (group, tries + 1)
-                    self._pending.add(again)
+                    self._queued.insert(0, (group, tries + 1))
                 else:
                     yield _crashed(group, exc)
+            self._submit(threads)
+
+    def running(self) -> int:
+        """Jobs handed to a worker and not finished (what an interrupt waits for)."""
+        return sum(len(g) for f, (g, _) in self._running.items() if not f.done())
 
     def drain(self) -> Iterator[list[Result]]:
         """After an interrupt: drop the queued groups, let the running ones finish, and yield their results
         (so that the ledger lists every output that exists)."""
-        running = [f for f in self._pending if not f.cancel()]
+        self._queued = []
+        running = list(self._running)
+        self._running = {}
         for fut in wait(running).done:
             if fut.exception() is None:
                 yield fut.result()
 
-    def close(self, *, cancel: bool = False) -> None:
-        if self._pool is not None:  # running jobs finish (their outputs are whole); queued ones are dropped
-            self._pool.shutdown(wait=True, cancel_futures=cancel)
-            self._pool = None
+    def close(self, *, cancel: bool = False, kill: bool = False) -> None:
+        if self._pool is None:
+            return
+        if kill:  # a second interrupt: SIGTERM stops each job where it is, its temporary files removed
+            for proc in list(getattr(self._pool, "_processes", {}).values()):
+                with contextlib.suppress(OSError):
+                    proc.terminate()
+        self._pool.shutdown(wait=True, cancel_futures=cancel)
+        self._pool = None
 
 
 class DaskExecutor:
@@ -94,13 +118,16 @@ class DaskExecutor:
             else:
                 yield _crashed(index[fut.key], fut.exception() or RuntimeError(fut.status))
 
+    def running(self) -> int:
+        return sum(not f.done() for f in self._futures)
+
     def drain(self) -> Iterator[list[Result]]:
         """After an interrupt: cancel what has not finished (a running task may still finish on its worker)."""
         if self._futures:
             self.client.cancel(self._futures)
         return iter(())
 
-    def close(self, *, cancel: bool = False) -> None:
+    def close(self, *, cancel: bool = False, kill: bool = False) -> None:
         if cancel and self._futures:
             self.client.cancel(self._futures)
         self._futures = []

@@ -42,9 +42,13 @@ class Job:
     @classmethod
     def make(cls, row: int, command: str, inputs: Mapping[str, Any], output: str,
              options: Options | Mapping[str, Any] | None = None) -> Job:
+        from ..ops import OPERATIONS
+
         values = options.changed() if isinstance(options, Options) else dict(options or {})
         roles = tuple((r, _frozen(p)) for r, p in inputs.items() if p not in (None, "", [], ()))
-        files = tuple(f for _, p in roles for f in (p if isinstance(p, tuple) else (p,)))
+        op = OPERATIONS.get(command)  # a built-in name (render's "rocks-sphere") is no file to hash
+        files = tuple(f for r, p in roles for f in (p if isinstance(p, tuple) else (p,))
+                      if op is None or op.is_file(r, f))
         return cls(row, command, roles, output, tuple((k, _frozen(v)) for k, v in values.items()), files)
 
     @property

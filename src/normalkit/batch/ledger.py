@@ -83,7 +83,14 @@ class Ledger:
             return
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            torn = False
+            if self.path.exists() and self.path.stat().st_size:  # a crash while appending left half a line:
+                with open(self.path, "rb") as fh:  # end it, so the next record starts a line of its own
+                    fh.seek(-1, os.SEEK_END)
+                    torn = fh.read(1) != b"\n"
             self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open for the batch
+            if torn:
+                self._fh.write("\n")
         except OSError as exc:
             raise NormalkitError(f"--ledger {self.path}: cannot be written ({exc.strerror or exc})",
                                  option="ledger", file=str(self.path)) from None

@@ -57,6 +57,9 @@ def job_from_row(row_no: int, row: Mapping[str, Any], *, where: str) -> Job:
         raise NormalkitError(f"{here}: command {command[:40]!r}: expected one of {', '.join(ops)}"
                              f"{suggest(command, list(ops))}", option="command")
     op = ops[command]
+    # one manifest mixes commands: an empty cell of a column that is not this command's says nothing
+    mine = {n for name in op.options.names() for n in (name, name.replace("_", "-"))} | set(op.inputs)
+    row = {k: v for k, v in row.items() if k in mine or k == "output" or not _empty(v)}
     output = str(row.pop("output", "")).strip()
     if not output:
         raise NormalkitError(f"{here}: no output", option="output")
@@ -81,6 +84,10 @@ def job_from_row(row_no: int, row: Mapping[str, Any], *, where: str) -> Job:
             inputs[role] = paths if role in op.many else paths[0]
     options = op.options.from_mapping(row, where=here)
     return Job.make(row_no, command, inputs, output, options)
+
+
+def _empty(value: Any) -> bool:
+    return value is None or (isinstance(value, str) and not value.strip()) or value in ([], ())
 
 
 def read_manifest(path: str | os.PathLike) -> list[Job]:
@@ -126,6 +133,9 @@ def read_manifest(path: str | os.PathLike) -> list[Job]:
         if same in seen:
             raise NormalkitError(f"{p}: row {j.row}: output {j.output} is also written by row {seen[same]}")
         seen[same] = j.row
+    from .driver import waves
+
+    waves(jobs, where=str(p))  # a circle of rows that need each other's outputs is refused here
     return jobs
 
 

@@ -93,6 +93,16 @@ def _terminal_for_normalkit(err: IO[str], debug: bool) -> Iterator[IO[str]]:
         ours.close()
 
 
+def _reported(exc: BaseException | None) -> bool:
+    """Whether an interrupt (or the one it interrupted, a second Ctrl-C during the first's clean-up) was told."""
+    seen = 0
+    while exc is not None and seen < 8:
+        if getattr(exc, "reported", False):
+            return True
+        exc, seen = exc.__context__, seen + 1
+    return False
+
+
 def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
          stderr: IO[str] | None = None) -> int:
     """Run the CLI; returns the exit status instead of exiting (``sys.exit(main())`` does that)."""
@@ -115,6 +125,10 @@ def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
         except NormalkitError as exc:
             print(f"{name}: error: {cli_message(str(exc))}", file=err)
             return USAGE
+        except BrokenPipeError:  # `normalkit check ... | head`: the reader has what it wanted
+            with contextlib.suppress(OSError):
+                os.dup2(os.open(os.devnull, os.O_WRONLY), out.fileno())  # no second complaint at exit
+            return 141  # 128 + SIGPIPE, as a C tool killed by the closed pipe reports
         except OSError as exc:  # a file system fault: read-only folder, disk full, a folder that is a file ...
             print(f"{name}: error: {_os_message(exc)}", file=err)
             return USAGE
@@ -122,7 +136,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: IO[str] | None = None,
             print(f"{name}: error: out of memory (lower NORMALKIT_MAX_PIXELS to refuse such inputs up front)", file=err)
             return USAGE
         except KeyboardInterrupt as exc:
-            print(f"{name}: interrupted; nothing partial was left behind", file=err)
+            if not _reported(exc):  # a batch says itself what is done and what is not
+                print(f"{name}: interrupted; nothing partial was left behind", file=err)
             return exit_status(exc)
         except Exception as exc:
             if debug:

@@ -24,6 +24,7 @@ from typing import Any
 from ..errors import NormalkitError
 from ..generate.options import GenerateOptions
 from ..options import Options
+from ..scene import BUILTIN_SCENES
 from ._result import Result
 from .maps import BlendOptions, CheckOptions, ConvertOptions, EncodeOptions, HeightOptions, MipsOptions
 from .meshes import BakeOptions, InfoOptions, TangentsOptions
@@ -42,6 +43,12 @@ class Operation:
     output: str | None = "file"  #: "file", "folder", "report" (an optional .json) or None (nothing written)
     batch: bool = True  #: a batch manifest can run it
     help: str = ""
+    #: roles that also take built-in names, which are not files (render's ``scene``: "rocks-sphere" ...)
+    names: tuple[tuple[str, tuple[str, ...]], ...] = ()
+
+    def is_file(self, role: str, value: str) -> bool:
+        """Whether ``value`` given for ``role`` names a file (not a built-in name of that role)."""
+        return value not in dict(self.names).get(role, ())
 
     @property
     def function(self) -> Callable[..., Result]:
@@ -93,7 +100,7 @@ OPERATIONS: dict[str, Operation] = {op.name: op for op in (
     Operation("bake", BakeOptions, ("high", "low", "cage"), many=("high",), optional=("cage",),
               help="bake a high-poly's normals into a low-poly's normal map"),
     Operation("render", RenderOptions, ("scene", "normal_map", "albedo"), optional=("normal_map", "albedo"),
-              help="render a mesh file or a built-in scene"),
+              names=(("scene", BUILTIN_SCENES),), help="render a mesh file or a built-in scene"),
 )}
 
 
