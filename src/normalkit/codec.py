@@ -16,9 +16,10 @@ from .errors import NormalkitError
 
 
 def _check_vectors(n: NDArray, name: str = "normals", channels: tuple[int, ...] = (3,)) -> None:
-    if n.ndim != 3 or n.shape[2] not in channels:
+    n = n if isinstance(n, np.ndarray) else np.asarray(n)
+    if n.ndim != 3 or n.shape[2] not in channels or not np.issubdtype(n.dtype, np.number):
         want = " or ".join(f"(H, W, {c})" for c in channels)
-        raise NormalkitError(f"{name}: expected shape {want}, got {n.shape}")
+        raise NormalkitError(f"{name}: expected numbers of shape {want}, got {n.shape} {n.dtype}")
 
 
 def encode(normals: NDArray, *, bits: int = 8, dither: bool = False, seed: int = 0,

@@ -53,7 +53,7 @@ def parse_green(value: str | GreenChannel, *, name: str = "y") -> GreenChannel:
     if key not in aliases:
         from .errors import NormalkitError
 
-        raise NormalkitError(f"{name}: expected 'opengl' or 'directx', got {value!r}")
+        raise NormalkitError(f"{name}: expected 'opengl' or 'directx', got {value!r}", option=name)
     return aliases[key]
 
 

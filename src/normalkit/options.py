@@ -79,12 +79,7 @@ class Option:
         return self.spec.choices
 
     def range_text(self) -> str:
-        s = self.spec
-        if s.lo is None and s.hi is None:
-            return ""
-        left = "(-inf" if s.lo is None else ("(" if s.lo_open else "[") + f"{s.lo:g}"
-        right = "inf)" if s.hi is None else f"{s.hi:g}" + (")" if s.hi_open else "]")
-        return f"{left}, {right}"
+        return _range_text(self.spec)
 
     def _expected(self) -> str:
         if self.kind == "whole":
@@ -250,6 +245,15 @@ class Options:
     #: the operation these options belong to (its messages and the command line's name)
     operation: ClassVar[str] = ""
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Each options class's docstring gains its options (``help(GenerateOptions)``), from the declarations."""
+        super().__init_subclass__(**kwargs)
+        lines = [_doc_line(name, f) for name, f in vars(cls).items()
+                 if isinstance(f, dataclasses.Field) and _KEY in f.metadata]
+        if lines:
+            head = (cls.__doc__ or f"The options of ``{cls.operation or cls.__name__}``.").rstrip()
+            cls.__doc__ = head + "\n\n    Options (name: meaning; default; range):\n\n" + "\n".join(lines) + "\n"
+
     def __post_init__(self) -> None:
         groups: dict[str, str] = {}
         for o in declarations(type(self)):
@@ -263,6 +267,26 @@ class Options:
     @classmethod
     def declarations(cls) -> tuple[Option, ...]:
         return declarations(cls)
+
+    @classmethod
+    def of(cls: type[T], value: Any) -> T:
+        """``value`` as these options: the options themselves, a mapping of them by name (read as a manifest
+        row is: ``{"strength": 3}``), or None for the defaults; anything else is refused naming ``options``."""
+        if isinstance(value, cls):
+            return value
+        if value is None:
+            return cls()
+        if isinstance(value, Mapping):
+            return cls.from_mapping(value)
+        raise NormalkitError(f"options: expected {cls.__name__} or a mapping of its options by name, got "
+                             f"{type(value).__name__}", option="options")
+
+    @classmethod
+    def checked(cls, **arguments: Any) -> tuple:
+        """A function's arguments that are these options, each checked by its declaration (the canonical
+        values, in the order given; NormalkitError naming the option for a bad one)."""
+        known = {o.name: o for o in declarations(cls)}
+        return tuple(known[name].check(value) for name, value in arguments.items())
 
     @classmethod
     def names(cls) -> list[str]:
@@ -325,6 +349,29 @@ class Options:
         return dataclasses.replace(self, **changes)
 
 
+def _range_text(s: Spec) -> str:
+    """``[0, 1)``, ``(-inf, 4]``...; empty without bounds."""
+    if s.lo is None and s.hi is None:
+        return ""
+    left = "(-inf" if s.lo is None else ("(" if s.lo_open else "[") + f"{s.lo:g}"
+    right = "inf)" if s.hi is None else f"{s.hi:g}" + (")" if s.hi_open else "]")
+    return f"{left}, {right}"
+
+
+def _doc_line(name: str, f: dataclasses.Field) -> str:
+    """One option in its class's docstring: ``name: help; default X; range``."""
+    spec: Spec = f.metadata[_KEY]
+    default = f.default
+    words = [f"    {name}: {spec.help}", f"default {default!r}"]
+    if spec.choices is not None:
+        words.append("one of " + ", ".join(map(str, spec.choices)))
+    elif _range_text(spec):
+        words.append(f"range {_range_text(spec)}")
+    if spec.unit:
+        words.append(spec.unit)
+    return "; ".join(words)
+
+
 # ---------------------------------------------------------------- adapters derived from the declaration
 def help_text(o: Option) -> str:
     """The option's help with its unit, range and default (as ``--help`` and the page show it)."""
@@ -360,6 +407,8 @@ def add_arguments(parser: Any, cls: type[Options], *, skip: tuple[str, ...] = ()
             continue
 
         def parse(text: str, o: Option = o) -> Any:
+            if not str(text).strip():  # a manifest's empty cell means the default; an empty word typed does not
+                raise argparse.ArgumentTypeError(f"expected {o._expected()}, got an empty value")
             try:
                 return o.parse(text)
             except NormalkitError as exc:

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NormalkitError
-from .options import DEFAULTS, SOURCES
+from .options import DEFAULTS, GenerateOptions
 
 #: The ways a height can be taken from an image's channels.
 _LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)  # Rec. 709 weights, on the stored values
@@ -58,15 +58,13 @@ def height_from_image(
     a = np.asarray(image)
     if a.ndim not in (2, 3):
         raise NormalkitError(f"image: expected shape (H, W) or (H, W, C), got {a.shape}")
-    if source not in SOURCES:
-        raise NormalkitError(f"source: expected one of {', '.join(SOURCES)}, got {source!r}")
+    source, invert, blur, dequantize, edges = GenerateOptions.checked(source=source, invert=invert, blur=blur,
+                                                                      dequantize=dequantize, edges=edges)
     step = {np.dtype(np.uint8): 1 / 255, np.dtype(np.uint16): 1 / 65535}.get(a.dtype, 0.0)
     channels = 1 if a.ndim == 2 else a.shape[2]
     if source == "alpha" and channels not in (2, 4):
         raise NormalkitError(f"source: 'alpha' needs an image with alpha, this one has {channels} channel(s)")
     h = _by_rows(a, lambda f: _combine(f, source, channels))
-    if edges not in ("wrap", "clamp"):
-        raise NormalkitError(f"edges: expected 'wrap' or 'clamp', got {edges!r}")
     if dequantize and step and channels <= 2:
         h = dequantize_height(h, step=step, edges=edges)
     if not (np.isfinite(blur) and 0 <= blur <= max(h.shape)):  # a wider blur only costs time: bounded by the image

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from ..codec import _dither_seed, encode
 from ..conventions import GreenChannel, parse_green
 from ..errors import NormalkitError
-from .options import DEFAULTS, DETAIL_PRESETS, EDGES, KERNEL_NAMES, MAX_BANDS
+from .options import DEFAULTS, DETAIL_PRESETS, KERNEL_NAMES, MAX_BANDS, GenerateOptions
 
 # (derivative, smoothing) pairs; the derivative has sum(i * d[i]) = 1, the smoothing sums to 1.
 _D3 = np.array([-0.5, 0.0, 0.5], np.float32)
@@ -105,14 +105,8 @@ def normals_from_height(
     from ._kernels import gradient_kernel, normals_kernel
 
     h = _check_height(height)
-    if kernel not in KERNELS:
-        raise NormalkitError(f"kernel: expected one of {', '.join(KERNELS)}, got {kernel!r}")
-    if edges not in EDGES:
-        raise NormalkitError(f"edges: expected 'wrap' or 'clamp', got {edges!r}")
-    if not np.isfinite(strength):
-        raise NormalkitError(f"strength: expected a finite number, got {strength}")
-    if not (np.isfinite(min_z) and 0.0 <= min_z < 1.0):
-        raise NormalkitError(f"min_z: expected a value in [0, 1), got {min_z}")
+    strength, kernel, edges, min_z, dither = GenerateOptions.checked(strength=strength, kernel=kernel, edges=edges,
+                                                                     min_z=min_z, dither=dither)
     d, s = KERNELS[kernel]
     need = d.shape[0]
     if h.shape[0] < need or h.shape[1] < need:
@@ -120,8 +114,8 @@ def normals_from_height(
     directx = parse_green(y) is GreenChannel.DIRECTX  # stored flipped by the kernel (integers: max - c)
     scale = {np.dtype(np.uint8): 1 / 255, np.dtype(np.uint16): 1 / 65535}.get(h.dtype, 1.0)
     wrap = edges == "wrap"
-    if bits not in (None, 8, 16):
-        raise NormalkitError(f"bits: expected None, 8 or 16, got {bits!r}")
+    if bits is not None:
+        (bits,) = GenerateOptions.checked(bits=bits)
     weights = _weights(scales)
     dtype = {None: np.float32, 8: np.uint8, 16: np.uint16}[bits]
     if out is not None and (out.dtype != dtype or out.shape[:2] != h.shape or out.ndim != 3
