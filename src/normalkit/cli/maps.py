@@ -74,30 +74,31 @@ def cmd_check(args, out: IO[str], err: IO[str]) -> int:
     paths = expand_inputs(args.maps)
     if args.output is not None:  # a report per map, <stem>.json in the folder, as a batch
         return run_folder(args, paths, command="check", options=options, name="{stem}", suffix=".json", err=err)
-    if len(paths) > 1:
-        raise NormalkitError("-o: several maps need -o FOLDER for their reports")
-    result = op.run({"input": str(paths[0])}, None, options)
-    if args.json:
-        dump_json(result.report, out)
+    results = [op.run({"input": str(p)}, None, options) for p in paths]  # every map read before one is printed
+    if args.json:  # one map: its report; several: a list of them
+        dump_json(results[0].report if len(results) == 1 else [r.report for r in results], out)
     else:
-        print(check_table(result.report), file=out)
-    if result.failed:
-        print(f"normalkit check: {result.failed}", file=err)
-        return 1
-    return 0
+        print("\n\n".join(check_table(r.report) for r in results), file=out)
+    failed = [r.failed for r in results if r.failed]
+    for why in failed:
+        print(f"normalkit check: {why}", file=err)
+    return 1 if failed else 0
 
 
 def check_table(r: dict) -> str:
-    """A check's report as a person reads it: one line of verdict, then one line a measure."""
+    """A check's report as a person reads it: one line of verdict, then one line a measure, then what to do."""
     u = r["unit_length"]
     conv = r["convention"] if r["convention"] == "unknown" else f"{r['convention']} (confidence {r['confidence']:.2f})"
     lines = [f"{r['file']}: {'valid' if r['valid'] else 'NOT valid'} normal map",
-             f"  {'convention':<16} {conv}; declared in the file: {r['declared'] or 'no'}",
+             f"  {'convention':<16} {conv}; declared in the file: {r['declared'] or 'no'}"
+             + ("  (the tag and the data disagree)" if r.get("tag_disagrees") else ""),
              f"  {'unit length':<16} mean {u['mean']:.4f}, min {u['min']:.4f}, max {u['max']:.4f}"
              + ("" if 0.97 <= u["min"] and u["max"] <= 1.03 else "  (not unit within 3 %)"),
              f"  {'z <= 0':<16} {r['z_nonpositive_fraction']:.3%} of texels"
-             + ("  (pointing into the surface)" if r["z_nonpositive_fraction"] else ""),
+             + ("  (pointing into the surface)" if r["z_nonpositive_fraction"] else "")
+             + (f"; {r['z_zero_rebuilt']:.3%} rebuilt as z = 0 from two channels" if r.get("z_zero_rebuilt") else ""),
              f"  {'seams':<16} jump ratio {r['tileable']:.2f}: " + ("seamless" if r["seamless"] else "not tileable")]
+    lines += [f"  hint: {h}" for h in r.get("hints") or ()]
     return "\n".join(lines)
 
 

@@ -17,29 +17,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-#: Above this seam ratio an image is said not to tile
-NOT_TILING = 3.0
+from ..tiling import NOT_TILING, seam_ratio  # the one rule for "does it tile", shared with check
 
-
-def seam_ratio(height: NDArray) -> float:
-    """Mean |difference| across the wrap seams over the mean |difference| of neighbouring texels (1: tiles).
-    Colour counts as the mean of its channels. Only the edges and every step-th row and column are read (and
-    converted): a 16384² upload costs a few MB here, not a float copy of the image."""
-    a = np.asarray(height)
-    if a.ndim not in (2, 3) or min(a.shape[:2]) < 3:
-        return 1.0
-
-    def grey(x: NDArray) -> NDArray:
-        x = np.asarray(x, np.float64)
-        return x[..., :3].mean(axis=-1) if a.ndim == 3 else x
-
-    rows, cols = a.shape[:2]
-    seam = (np.abs(grey(a[:, 0]) - grey(a[:, -1])).sum() + np.abs(grey(a[0]) - grey(a[-1])).sum()) / (rows + cols)
-    step = max(1, min(rows, cols) // 256)  # neighbours on every step-th row and column: the same mean, cheaper
-    inner = (np.abs(np.diff(grey(a[::step]), axis=1)).mean() + np.abs(np.diff(grey(a[:, ::step]), axis=0)).mean()) / 2
-    if inner <= 1e-12:
-        return 1.0 if seam <= 1e-12 else float("inf")
-    return float(seam / inner)
+__all__ = ["NOT_TILING", "make_seamless", "seam_ratio"]
 
 
 def _triangle(n: int) -> NDArray:

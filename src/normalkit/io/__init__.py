@@ -10,10 +10,12 @@ from .images import (
     READ_SUFFIXES,
     WRITE_SUFFIXES,
     Image,
+    NormalRows,
     convention_meta,
     decode_image_bytes,
     read_image,
     read_normal_map,
+    read_normal_rows,
     write_image,
     write_normal_map,
 )
@@ -39,5 +41,6 @@ def write_gltf(path, scene, *, overwrite: bool = False):  # noqa: ANN001
 __all__ = [
     "load_scene", "write_gltf",
     "COMPRESSED_SUFFIXES", "FLOAT_SUFFIXES", "READ_SUFFIXES", "WRITE_SUFFIXES", "Image", "convention_meta",
-    "decode_image_bytes", "read_image", "read_normal_map", "write_image", "write_normal_map",
+    "NormalRows", "decode_image_bytes", "read_image", "read_normal_map", "read_normal_rows", "write_image",
+    "write_normal_map",
 ]

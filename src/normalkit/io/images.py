@@ -78,7 +78,7 @@ class Image:
 
 
 def _fail(path: Path, problem: str) -> NormalkitError:
-    return NormalkitError(f"{path}: {problem}")
+    return NormalkitError(f"{path}: {problem}", file=str(path))
 
 
 def _check_size(path: Path, width: int, height: int, max_pixels: int) -> None:
@@ -369,6 +369,46 @@ def write_compressed(path: str | os.PathLike, normals: NDArray, fmt: str, *, mip
     return write_ktx2(p, levels, fmt, convention=convention, overwrite=overwrite), report
 
 
+class NormalRows:
+    """A normal map read and not yet decoded: ``rows(a, b)`` decodes rows a..b into float32 (b - a, W, 3) Y+
+    vectors, so a measure of a large map (``check``) holds one strip of floats at a time, not the whole map.
+    ``pixels`` are the texels as stored and ``declared`` the file's convention tag (or None)."""
+
+    def __init__(self, pixels: NDArray, path: Path, directx: bool, normalize: bool, declared):
+        self.pixels, self.path, self.declared = pixels, path, declared
+        self.shape = (*pixels.shape[:2], 3)
+        self._directx, self._normalize = directx, normalize
+        self._float = np.issubdtype(pixels.dtype, np.floating) and path.suffix.lower() in FLOAT_SUFFIXES
+
+    def rows(self, a: int = 0, b: int | None = None) -> NDArray:
+        t = self.pixels[a:b]
+        if self._float:
+            from ..codec import reconstruct_z, renormalize
+
+            v = t[..., :3].astype(np.float32)
+            n = reconstruct_z(v) if t.shape[2] == 2 else (renormalize(v) if self._normalize else v)
+            if self._directx:
+                n[..., 1] *= -1.0
+            return n
+        try:  # integer texels: flipped where they are integers (max - g), the exact inverse of the writer
+            return decode(flip_stored_green(t) if self._directx else t, normalize=self._normalize)
+        except NormalkitError as exc:  # "texels: expected uint8, uint16 or float": which file's
+            raise _fail(self.path, str(exc)) from None
+
+
+def read_normal_rows(path: str | os.PathLike, *, y: str | GreenChannel | None = None, normalize: bool = True,
+                     max_pixels: int | None = None) -> NormalRows:
+    """The file of :func:`read_normal_map`, checked and read, its texels decoded only when asked for."""
+    img = read_image(path, max_pixels=max_pixels)
+    a = img.pixels
+    if a.ndim != 3 or a.shape[2] not in (2, 3, 4):
+        raise _fail(img.path, f"a normal map needs 2-4 channels, got shape {a.shape}")
+    if y is None and img.tag_problem:
+        raise _fail(img.path, f"{img.tag_problem}; say which it is (y= in Python, --from on the command line)")
+    convention = parse_green(y) if y is not None else (img.convention or GreenChannel.OPENGL)
+    return NormalRows(a, img.path, convention is GreenChannel.DIRECTX, normalize, img.convention)
+
+
 def read_normal_map(
     path: str | os.PathLike,
     *,
@@ -382,28 +422,8 @@ def read_normal_map(
     without one is taken as OpenGL. Integer files are decoded (docs/conventions.md); float files (.exr, .npy)
     hold the vectors themselves. Returns the map and the convention the file declared (or None).
     """
-    img = read_image(path, max_pixels=max_pixels)
-    a = img.pixels
-    if a.ndim != 3 or a.shape[2] not in (2, 3, 4):
-        raise _fail(img.path, f"a normal map needs 2-4 channels, got shape {a.shape}")
-    declared = img.convention
-    if y is None and img.tag_problem:
-        raise _fail(img.path, f"{img.tag_problem}; say which it is (y= in Python, --from on the command line)")
-    convention = parse_green(y) if y is not None else (declared or GreenChannel.OPENGL)
-    directx = convention is GreenChannel.DIRECTX
-    if np.issubdtype(a.dtype, np.floating) and img.path.suffix.lower() in FLOAT_SUFFIXES:
-        from ..codec import reconstruct_z, renormalize
-
-        v = a[..., :3].astype(np.float32)
-        n = reconstruct_z(v) if a.shape[2] == 2 else (renormalize(v) if normalize else v)
-        if directx:
-            n[..., 1] *= -1.0
-    else:  # integer texels: flipped where they are integers (max - g), the exact inverse of the writer
-        try:
-            n = decode(flip_stored_green(a) if directx else a, normalize=normalize)
-        except NormalkitError as exc:  # "texels: expected uint8, uint16 or float": which file's
-            raise _fail(img.path, str(exc)) from None
-    return n, declared
+    source = read_normal_rows(path, y=y, normalize=normalize, max_pixels=max_pixels)
+    return source.rows(), source.declared
 
 
 def write_normal_map(
@@ -434,8 +454,10 @@ def write_normal_map(
         return write_compressed(p, n, "bc5", mips=True, convention=convention.value, overwrite=overwrite)[0]
     if p.suffix.lower() in FLOAT_SUFFIXES:
         return write_image(p, n, meta=meta, overwrite=overwrite)
+    if bits not in (8, 16):
+        raise NormalkitError(f"bits: expected 8 or 16, got {bits!r}", option="bits")
     if bits not in INTEGER_BITS.get(p.suffix.lower(), (bits,)):
-        raise NormalkitError(f"{p}: TGA holds 8 bits per channel (bits={bits}); use .png or .tif")
+        raise NormalkitError(f"{p}: TGA holds 8 bits per channel (bits={bits}); use .png or .tif", file=str(p))
     # integers: quantised as OpenGL, DirectX's green flipped in the integer domain (max - g: exact both ways)
     return write_image(p, encode(n, bits=bits, dither=dither, y=convention.value), compression=compression,
                        meta=meta, overwrite=overwrite)

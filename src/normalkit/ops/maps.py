@@ -46,7 +46,8 @@ class ConvertOptions(Options):
     """How ``convert`` rewrites a normal map."""
 
     operation = "convert"
-    to: str = option("opengl", "convention written", choices=GREEN)
+    to: str | None = option(None, "convention written (default: the input's: --from, else its tag, else opengl)",
+                            choices=GREEN)
     source_y: str | None = _from()
     renormalize: bool = option(False, "scale every texel to unit length")
     bits: int = _bits()
@@ -66,7 +67,7 @@ class BlendOptions(Options):
     operation = "blend"
     method: str = option("rnm", "rnm: reoriented normal mapping; udn/whiteout: cheaper; linear: the naive average",
                          choices=BLEND_METHODS)
-    y: str = option("opengl", "green convention written", choices=GREEN)
+    y: str | None = option(None, "green convention written (default: the base map's)", choices=GREEN)
     bits: int = _bits()
     compression: int = _compression()
 
@@ -94,7 +95,8 @@ class EncodeOptions(Options):
     mips: bool = option(False, "the renormalised mip chain too")
     toksvig: bool = option(False, "each level's Toksvig variance in alpha (rgba8, bc7)")
     quality: str = option("normal", "encoder effort", choices=QUALITIES)
-    y: str = option("opengl", "green convention stored (KTX2 records it, DDS cannot)", choices=GREEN)
+    y: str | None = option(None, "green convention stored (default: the input's: --from, else its tag, else "
+                           "opengl; KTX2 records it, DDS cannot)", choices=GREEN)
     source_y: str | None = _from("convention of the input (default: its tag)")
 
 
@@ -120,8 +122,8 @@ def height_for(pixels: Any, options: GenerateOptions = DEFAULTS) -> Any:
 
 def tiling_note(name: str, ratio: float, options: GenerateOptions = DEFAULTS) -> str | None:
     """A note when the map is made to wrap (``--edges wrap``) from an image that does not tile (``ratio``: its
-    :func:`~normalkit.generate.seamless.seam_ratio`)."""
-    from ..generate.seamless import NOT_TILING
+    :func:`~normalkit.tiling.seam_ratio`)."""
+    from ..tiling import NOT_TILING
 
     if options.edges != "wrap" or options.seamless or ratio <= NOT_TILING:
         return None
@@ -248,6 +250,7 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
     ...
     normalkit.errors.NormalkitError: min_z: expected a number in [0, 1), got 1.0
     """
+    options = GenerateOptions.of(options)  # the options, or a mapping of them by name
     import threading
 
     import numpy as np
@@ -266,14 +269,14 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
     image = read_image(input)
     loader.join()
     with naming(str(input)):
+        note = None
+        if options.edges == "wrap" and not options.seamless:  # the image's own seam, by check's rule
+            from ..tiling import seam_ratio
+
+            note = tiling_note(str(input), seam_ratio(image.pixels), options)
         height = height_for(image.pixels, options)
         del image  # a 16384² RGB image is 0.8 GB: free it before the normals are made
         normals = normals_for(height, options, bits=bits, y="opengl" if compressed else None)
-        note = None
-        if options.edges == "wrap" and not options.seamless:
-            from ..generate.seamless import seam_ratio
-
-            note = tiling_note(str(input), seam_ratio(height), options)
         if extra:
             from ..generate.height import to_unit_float
 
@@ -306,14 +309,26 @@ def convert(input: PathLike, output: PathLike, options: ConvertOptions = Convert
             overwrite: bool = False) -> Result:
     """Rewrite a normal map in another convention, depth or format. An untagged map whose data look DirectX
     while it is read as OpenGL gets a warning (``source_y`` says what it is)."""
+    options = ConvertOptions.of(options)  # the options, or a mapping of them by name
     from ..io import WRITE_SUFFIXES, read_normal_map, write_normal_map
 
     dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
     normals, declared = read_normal_map(input, y=options.source_y, normalize=options.renormalize)
     warnings = convention_warnings(normals, input, declared, options.source_y)
-    path = write_normal_map(dst, normals, bits=options.bits, y=options.to, compression=options.compression,
+    to = options.to or source_convention(declared, options.source_y)  # a map keeps its convention unless asked
+    path = write_normal_map(dst, normals, bits=options.bits, y=to, compression=options.compression,
                             overwrite=overwrite)
-    return Result(outputs=[Path(path)], warnings=warnings, summary=f"wrote {path} ({options.to})")
+    return Result(outputs=[Path(path)], warnings=warnings, report={"convention": to},
+                  summary=f"wrote {path} ({to}{'' if options.to else ', as the input'})")
+
+
+#: At or above this detector confidence, data that look like the other convention get a warning
+CONFIDENT = 0.8
+
+
+def source_convention(declared: Any, given: str | None) -> str:
+    """The convention a map is in: the one the user gave (``--from``), else the file's tag, else OpenGL."""
+    return given or (declared.value if declared is not None else "opengl")
 
 
 def convention_warnings(normals: Any, path: PathLike, declared: Any, given: str | None) -> list[str]:
@@ -323,7 +338,7 @@ def convention_warnings(normals: Any, path: PathLike, declared: Any, given: str 
     from ..maps import detect_convention
 
     guess, confidence = detect_convention(normals)
-    if guess == "directx" and confidence >= 0.8:
+    if guess == "directx" and confidence >= CONFIDENT:
         return [f"{path} has no convention tag and is read as OpenGL, but its data look DirectX "
                 f"(confidence {confidence:.2f}); pass --from directx if it is"]
     return []
@@ -332,19 +347,26 @@ def convention_warnings(normals: Any, path: PathLike, declared: Any, given: str 
 def check(input: PathLike, output: PathLike | None = None,  # noqa: A002
           options: CheckOptions = CheckOptions(), *, overwrite: bool = False) -> Result:  # noqa: B008
     """Measure a normal map as stored (no flip) and detect its convention; ``report`` is the JSON report, and
-    ``output`` (a .json file) receives it. ``data`` is the :class:`~normalkit.maps.MapReport`."""
+    ``output`` (a .json file) receives it. ``data`` is the :class:`~normalkit.maps.MapReport`. The map is read
+    strip by strip (bounded memory at any size); ``report["hints"]`` says what a user can do about each finding,
+    and ``report["tag_disagrees"]`` whether the file's convention tag and its data disagree."""
+    options = CheckOptions.of(options)  # the options, or a mapping of them by name
     import json
 
-    from ..io import read_normal_map
+    from ..io import read_normal_rows
     from ..maps import check_map
 
     dst = check_output(output, suffixes=(".json",), overwrite=overwrite) if output is not None else None
-    raw, declared = read_normal_map(input, y="opengl", normalize=False)  # as stored: no flip
+    src = read_normal_rows(input, y="opengl", normalize=False)  # as stored: no flip
     with naming(str(input)):
-        found = check_map(raw)
+        found = check_map(src, stored=src.pixels)
     report = found.to_dict()
-    report["declared"] = declared.value if declared else None
+    declared = src.declared.value if src.declared else None
+    report["declared"] = declared
     report["file"] = str(input)
+    report["tag_disagrees"] = bool(declared and found.convention not in ("unknown", declared)
+                                   and found.confidence >= CONFIDENT)
+    report["hints"] = check_hints(report)
     outputs = []
     if dst is not None:
         from ..io._atomic import atomic_path
@@ -359,26 +381,55 @@ def check(input: PathLike, output: PathLike | None = None,  # noqa: A002
     return result
 
 
+def check_hints(report: dict) -> list[str]:
+    """What a user can do about what ``check`` found (the same words in the table, the JSON and ``--strict``)."""
+    f, hints = report["file"], []
+    unit = report.get("unit_length") or {}
+    z_bad = report.get("z_nonpositive_fraction", 0)
+    if unit and not (unit["min"] > 0.97 and unit["max"] < 1.03):
+        hints.append(("valid after" if not z_bad else "unit length after")
+                     + f" `normalkit convert {f} -o OUT --renormalize` (8-bit and JPEG rounding change lengths; "
+                     "shaders renormalise, so it renders the same)")
+    if z_bad:
+        hints.append("texels with z <= 0 point into the surface: a tangent-space map made too strong (lower "
+                     "--strength), blended past the base, JPEG ringing at grazing texels, or an object-space map")
+    if report.get("z_zero_rebuilt"):
+        hints.append(f"{report['z_zero_rebuilt']:.3%} of texels have x² + y² >= 1 and z rebuilt as 0 (two "
+                     "channels, as BC5 stores them): the encoder's rounding at grazing texels, not a fault")
+    guess, conf, declared = report["convention"], report["confidence"], report.get("declared")
+    if report.get("tag_disagrees"):
+        hints.append(f"the file is tagged {declared} but its data look {guess} (confidence {conf:.2f}): if the "
+                     f"data are {guess}, `normalkit convert {f} -o OUT --from {guess}` writes them tagged so")
+    elif declared is None and guess == "directx" and conf >= CONFIDENT:
+        hints.append(f"no convention tag, and the data look DirectX (confidence {conf:.2f}): commands read an "
+                     "untagged map as OpenGL, so pass them --from directx")
+    return hints
+
+
 def _invalid(report: dict) -> str:
     why = []
     if report.get("z_nonpositive_fraction"):
-        why.append(f"{report['z_nonpositive_fraction']:.2%} of texels have z <= 0")
+        why.append(f"{report['z_nonpositive_fraction']:.3%} of texels have z <= 0")
     unit = report.get("unit_length") or {}
     if unit and (unit.get("min", 1) < 0.97 or unit.get("max", 1) > 1.03):
         why.append(f"lengths {unit.get('min', 0):.3f}..{unit.get('max', 0):.3f} (not unit within 3 %)")
-    return f"{report['file']}: not a valid normal map" + (f" ({'; '.join(why)})" if why else "")
+    hints = report.get("hints") or []
+    return (f"{report['file']}: not a valid normal map" + (f" ({'; '.join(why)})" if why else "")
+            + (f"; {hints[0]}" if hints else ""))
 
 
 def blend(base: PathLike, detail: PathLike, output: PathLike, options: BlendOptions = BlendOptions(), *,  # noqa: B008
           overwrite: bool = False) -> Result:
     """Blend a detail normal map onto a base one."""
+    options = BlendOptions.of(options)  # the options, or a mapping of them by name
     from ..io import WRITE_SUFFIXES, read_normal_map, write_normal_map
     from ..maps import blend as blend_maps
     from ..maps import check_map
 
     dst = check_output(output, suffixes=WRITE_SUFFIXES, overwrite=overwrite)
-    a, _ = read_normal_map(base)
+    a, declared = read_normal_map(base)
     b, _ = read_normal_map(detail)
+    y = options.y or source_convention(declared, None)
     with naming(str(detail)):
         both = blend_maps(a, b, method=options.method)
     notes = []
@@ -386,7 +437,7 @@ def blend(base: PathLike, detail: PathLike, output: PathLike, options: BlendOpti
     if report.z_nonpositive_fraction > 0:
         notes.append(f"{report.z_nonpositive_fraction:.2%} of the blended texels point into the surface (z <= 0): "
                      f"the detail is too strong for the base there; `normalkit check` will call the map invalid")
-    path = write_normal_map(dst, both, bits=options.bits, y=options.y, compression=options.compression,
+    path = write_normal_map(dst, both, bits=options.bits, y=y, compression=options.compression,
                             overwrite=overwrite)
     return Result(outputs=[Path(path)], notes=notes, summary=f"wrote {path} ({options.method})")
 
@@ -398,6 +449,7 @@ HEIGHT_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".npy")
 def height(input: PathLike, output: PathLike, options: HeightOptions = HeightOptions(), *,  # noqa: A002, B008
            overwrite: bool = False) -> Result:
     """Integrate a normal map into a height map: 16-bit [0, 1] (.png/.tif) or texel units (.exr/.npy)."""
+    options = HeightOptions.of(options)  # the options, or a mapping of them by name
     import numpy as np
 
     from ..io import read_normal_map, write_image
@@ -420,6 +472,7 @@ def height(input: PathLike, output: PathLike, options: HeightOptions = HeightOpt
 def mips(input: PathLike, output: PathLike, options: MipsOptions = MipsOptions(), *,  # noqa: A002, B008
          overwrite: bool = False) -> Result:
     """Write the renormalised mip chain of a normal map into the folder ``output`` (all levels or none)."""
+    options = MipsOptions.of(options)  # the options, or a mapping of them by name
     import numpy as np
 
     from ..io import read_normal_map, write_image, write_normal_map
@@ -465,6 +518,7 @@ def encode(input: PathLike, output: PathLike, options: EncodeOptions = EncodeOpt
            report: PathLike | None = None, measure: bool = False, overwrite: bool = False) -> Result:
     """Block-compress a normal map into DDS or KTX2, with the angular error each level costs (every level's
     when ``report`` (a .json file) is given or ``measure``)."""
+    options = EncodeOptions.of(options)  # the options, or a mapping of them by name
     import time
 
     from ..io import COMPRESSED_SUFFIXES, read_normal_map
@@ -475,20 +529,23 @@ def encode(input: PathLike, output: PathLike, options: EncodeOptions = EncodeOpt
     if report is not None:
         check_output(report, suffixes=(".json",), overwrite=overwrite, option="report")
     o = options
-    normals, _ = read_normal_map(input, y=o.source_y)  # Y+; the writer stores o.y (KTX2 records it, DDS cannot)
+    normals, declared = read_normal_map(input, y=o.source_y)  # Y+; the writer stores y (KTX2 records it, DDS not)
+    warnings = convention_warnings(normals, input, declared, o.source_y)
+    y = o.y or source_convention(declared, o.source_y)  # a map keeps its convention unless asked
     t = time.perf_counter()
     with naming(str(input)):
-        _, levels = write_compressed(dst, normals, o.format, mips=o.mips, quality=o.quality, convention=o.y,
+        _, levels = write_compressed(dst, normals, o.format, mips=o.mips, quality=o.quality, convention=y,
                                      measure="all" if (report is not None or measure) else "first",
                                      toksvig=o.toksvig, overwrite=overwrite)
     summary = {"file": str(dst), "source": str(input), "format": o.format, "quality": o.quality,
-               "convention": o.y, "levels": report_dict(levels), "bytes": dst.stat().st_size,
+               "convention": y, "levels": report_dict(levels), "bytes": dst.stat().st_size,
                "seconds": round(time.perf_counter() - t, 3)}
     outputs = [dst]
     if report is not None:
         outputs.append(write_report(report, summary, dst, overwrite=overwrite, indent=1))
     top = levels[0]
-    line = (f"wrote {dst}: {o.format}, {len(levels)} level(s), {summary['bytes']} bytes, green {o.y}; level 0 "
+    kept = "" if o.y else " (the input's)"
+    line = (f"wrote {dst}: {o.format}, {len(levels)} level(s), {summary['bytes']} bytes, green {y}{kept}; level 0 "
             f"{top.width}x{top.height}: mean {top.mean_deg:.3f} deg, p99 {top.p99_deg:.3f}, max {top.max_deg:.2f} "
             f"({top.bits_per_texel} bits/texel, {top.encode_seconds:.2f} s)")
-    return Result(outputs=outputs, report=summary, summary=line)
+    return Result(outputs=outputs, report=summary, warnings=warnings, summary=line)

@@ -115,7 +115,7 @@ async def convert(request: Request, st: StudioDep, q: ConvertQ):
 
     options = from_model(ConvertOptions, q)
     entry = await _map_upload(request, st, q.name)
-    out = entry.path.with_name(f"{entry.path.stem}_{options.to}.png")
+    out = entry.path.with_name(f"{entry.path.stem}_{options.to or 'converted'}.png")
     try:
         result = convert_map(entry.path, out, options)
         data = out.read_bytes()
