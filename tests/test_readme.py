@@ -114,5 +114,7 @@ def test_the_readme_python_block_runs(stand_ins):
     exec(compile(code, str(README), "exec"), namespace)
     assert namespace["result"].pixels.shape == (540, 960, 4)
     assert namespace["baked"].normals.shape == (64, 64, 3)
+    report = namespace["baked"].report  # the values the README gives bake clean: every ray reaches the panel
+    assert report.misses == 0 and sum(report.fallbacks.values()) == 0 and report.warnings == [], report.warnings
     assert Path("model_t.glb").exists() and Path("bricks_n.png").exists()
     assert namespace["done"].outputs == [Path("rocks_n.png")] and namespace["done"].summary == "wrote rocks_n.png"

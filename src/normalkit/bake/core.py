@@ -36,6 +36,10 @@ class BakeReport:
     seconds: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     maps: dict = field(default_factory=dict)  #: per other map: its range and settings
+    #: whether the rays could reach the high-poly (normalkit.bake.reach.Reach as a dict)
+    reach: dict = field(default_factory=dict)
+    #: what makes the map wrong, with the option to change (rays that could not reach the detail)
+    warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -127,10 +131,15 @@ def trace(high: HighPoly, s: SurfaceSamples, max_distance: float, counts: dict[s
     """The high-poly point each sample sees: inward ray, then outward, then the nearest point.
 
     Returns (normals (n, 3), miss (n,) bool: no ray hit, value from the nearest point, triangle (n,),
-    barycentrics (n, 3)) on the high-poly."""
+    barycentrics (n, 3)) on the high-poly. ``counts`` gains the fall-backs ("outward", "nearest") and, where it
+    has the key, the rays whose first hit was a back face ("inside")."""
     n = len(s.p)
     tri, bary, _ = high.cast(s.origin, s.direction, s.length)
     tri = tri.astype(np.int64)
+    if "inside" in counts:  # a first hit on a back face: the ray started inside the high-poly
+        hit = np.nonzero(tri >= 0)[0]
+        facing = np.einsum("ij,ij->i", high.face_normals[tri[hit]].astype(np.float64), s.direction[hit])
+        counts["inside"] += int((facing > 0).sum())
     missed = np.nonzero(tri < 0)[0]
     if len(missed):  # look outward, beyond the extrusion
         t2, b2, _ = high.cast(s.origin[missed], -s.direction[missed], np.full(len(missed), max_distance))
@@ -256,6 +265,12 @@ def _groups(hp: HighPoly, low_part: NDArray, low_names: tuple[str, ...], match_n
             lonely.append(name)
             g = len(groups)
         which[i] = g
+    low_keys = {match_key(n) for n in low_names}
+    unused = [n for n, k in zip(hp.names, keys, strict=True) if k not in low_keys]
+    if unused and not lonely:  # (a lonely low-poly part sees every high-poly part, these included)
+        notes.append(f"match_names: no low-poly part matches the high-poly part(s) "
+                     f"{', '.join(map(repr, unused[:5]))}{' ...' if len(unused) > 5 else ''}: not baked (name a "
+                     "low-poly part after each, or bake without match_names)")
     if lonely:
         groups.append(hp)
         notes.append(f"match_names: no high-poly part matches {', '.join(map(repr, lonely[:5]))}"
@@ -358,6 +373,9 @@ def bake_normals(
     ``maps`` adds the maps of :data:`normalkit.bake.maps.BAKE_MAPS` from the same hits (``result.maps``).
     ``high`` and ``low`` may be lists of meshes, the parts of one model: with ``match_names`` a low-poly part
     takes rays only from the high-poly parts of its name (``body_low`` from ``body_high``).
+
+    ``result.report.warnings`` says when the rays could not reach the high-poly (detail above the rays' start
+    or below their end, rays that started inside it: :mod:`normalkit.bake.reach`), with the distance to set.
     """
     from ..conventions import parse_green
     from ..mesh import merge
@@ -409,7 +427,8 @@ def bake_normals(
     covered = np.zeros((h, w), bool)
     inside_any = np.zeros((h, w), bool)
     miss = np.zeros((h, w), bool)
-    counts = {"outward": 0, "nearest": 0}
+    counts = {"outward": 0, "nearest": 0, "inside": 0}
+    rays = 0
     lock = threading.Lock()
     overlap_texels = 0
     bar = None
@@ -424,6 +443,7 @@ def bake_normals(
         if k == 0:
             overlap_texels = int(overlap.sum())
         sel = np.nonzero(tri.reshape(-1) >= 0)[0]
+        rays += len(sel)
         if bar is not None:
             bar.total += len(sel)
             bar.refresh()
@@ -439,7 +459,7 @@ def bake_normals(
             group = low_group[flat_tri[idx]]
             values: dict[str, NDArray] = {}
             missed = np.zeros(len(idx), bool)
-            local = {"outward": 0, "nearest": 0}
+            local = {"outward": 0, "nearest": 0, "inside": 0}
             for g in np.unique(group):
                 part = np.nonzero(group == g)[0] if len(groups) > 1 else slice(None)
                 gi = idx[part]
@@ -497,8 +517,15 @@ def bake_normals(
         normals[..., 1] *= -1.0
         if "bent_normals" in out:
             out["bent_normals"][..., 1] *= -1.0
+    t = time.perf_counter()
+    from .reach import reach
+
+    r = reach(hp, low, extrusion=extrusion, max_distance=max_distance, cage=cage)
+    r.inside_rays, r.rays = counts.pop("inside"), rays
+    seconds["reach"] = time.perf_counter() - t
     report = BakeReport((w, h), int(covered.sum()), n_inside, int(miss.sum()), counts, share, extrusion, max_distance,
-                        samples, {k: round(v, 3) for k, v in seconds.items()}, notes)
+                        samples, {k: round(v, 3) for k, v in seconds.items()}, notes, reach=r.to_dict(),
+                        warnings=r.warnings(extrusion=extrusion, max_distance=max_distance, cage=cage is not None))
     if settings.maps:
         report.maps = _map_report(out, covered, settings, ao_distance, thickness_distance, hp)
     return BakeResult(normals, covered, inside_any, miss, report, low, hp, out)

@@ -79,7 +79,7 @@ def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
         kernels += [maps.hemisphere_kernel, maps.occlusion_kernel, maps.distance_kernel]
     note_compiling(err, *kernels)
     result = op.run({"high": args.high, "low": args.low, "cage": args.cage}, args.output, options,
-                    overwrite=args.force, report=args.report, progress=err, also=also)
+                    overwrite=args.force, report=args.report, progress=err, also=also, verify_image=args.verify_image)
     return show(result, out, err)
 
 
@@ -121,5 +121,7 @@ def add_parsers(sub) -> None:
         g.add_argument("--" + name.replace("_", "-"), dest=f"{name}_out", metavar="FILE", help=f"also write {what}")
     add_options(k, OPERATIONS["bake"].options)
     k.add_argument("--report", metavar="REPORT.json", help="write texels covered, misses, fall-backs, seconds")
+    k.add_argument("--verify-image", metavar="FILE", help="write --verify's error per texel (implies --verify): "
+                   "black 0 deg .. white 10 deg; .exr/.npy: degrees")
     force_option(k)
     k.set_defaults(func=cmd_bake)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import IO, Any
 
@@ -97,6 +97,7 @@ def tangents(input: PathLike, output: PathLike, options: TangentsOptions = Tange
              overwrite: bool = False) -> Result:
     """Compute tangents for every primitive of a mesh file and write glTF with TANGENT (or USD with a
     ``primvars:tangents``, for a .usda/.usdc/.usd/.usdz output)."""
+    options = TangentsOptions.of(options)  # the options, or a mapping of them by name
     from ..io import load_scene, write_gltf
     from ..tangents import compute_tangents
 
@@ -145,6 +146,7 @@ def tangents(input: PathLike, output: PathLike, options: TangentsOptions = Tange
 
 def info(input: PathLike, options: InfoOptions = InfoOptions()) -> Result:  # noqa: A002, B008
     """What a mesh file holds: primitives, materials, lights, unsupported extensions, bounds (``report``)."""
+    options = InfoOptions.of(options)  # the options, or a mapping of them by name
     from ..io import load_scene
 
     scene = load_scene(input)
@@ -285,14 +287,17 @@ def scene_mesh(path: PathLike, what: str) -> Any:
 
 def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOptions = BakeOptions(), *,  # noqa: B008
          cage: PathLike | None = None, report: PathLike | None = None, overwrite: bool = False,
-         progress: IO[str] | None = None, also: Mapping[str, PathLike] | None = None) -> Result:
+         progress: IO[str] | None = None, also: Mapping[str, PathLike] | None = None,
+         verify_image: PathLike | None = None) -> Result:
     """Bake the high-poly meshes' normals into the low-poly's tangent-space normal map (its UV set 0).
 
     ``also`` writes the other maps of the same rays beside it (:data:`normalkit.bake.maps.BAKE_MAPS`:
     ``{"ao": "ao.png", "curvature": "c.png"}``). With ``verify`` the written texels are measured as a renderer
     would show them, before anything is written (a failure leaves nothing); every output is checked before the
-    work and a failure leaves none of them. ``report`` (a .json file) receives the report; ``progress`` a
-    progress bar."""
+    work and a failure leaves none of them. ``verify_image`` (implies ``verify``) receives the per-texel error
+    (a heat image: black 0 deg, white 10 deg and more; .exr/.npy: degrees as floats). ``report`` (a .json file)
+    receives the report; ``progress`` a progress bar."""
+    options = BakeOptions.of(options)  # the options, or a mapping of them by name
     from ..bake import MapSettings, bake_normals, merge_high, verify_bake
     from ..bake.kinds import BAKE_MAPS
     from ..io import FLOAT_SUFFIXES, WRITE_SUFFIXES, write_normal_map
@@ -311,6 +316,9 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
                                  option=flag, file=str(p))
     if report is not None:
         check_output(report, suffixes=(".json",), overwrite=overwrite, option="report")
+    if verify_image is not None:
+        check_output(verify_image, suffixes=WRITE_SUFFIXES, overwrite=overwrite, option="verify_image")
+        o = replace(o, verify=True)
     t0 = time.perf_counter()
     from ..bake.kinds import MATERIAL_MAPS
 
@@ -336,6 +344,7 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
     rep = result.report
     summary = rep.to_dict()
     lines = []
+    v = None
     if o.verify:  # before anything is written: a failure here leaves nothing behind
         import numpy as np
 
@@ -353,12 +362,24 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
         lines.append(f"verify ({v.points} points): mean {v.mean_deg:.4f} deg, p99 {v.p99_deg:.4f}, max "
                      f"{v.max_deg:.3f}; near island borders ({v.border_points} points): mean "
                      f"{v.border_mean_deg:.4f}, p99 {v.border_p99_deg:.4f}, max {v.border_max_deg:.3f}")
+        if v.worst:
+            lines.append("verify: worst texels (column, row from the top): " + ", ".join(
+                f"({t['texel'][0]}, {t['texel'][1]}) {t['mean_deg']:.2f} deg" for t in v.worst[:3]))
     t = time.perf_counter()
     outputs: list[Path] = []
     try:
         outputs.append(Path(write_normal_map(dst, result.normals, bits=o.bits, y=o.y, overwrite=overwrite)))
         for name, p in extra.items():
             outputs.append(write_bake_map(p, name, result, o, summary["maps"][name], overwrite=overwrite))
+        if verify_image is not None and v is not None and v.error is not None:
+            from ..bake.verify import ERROR_SCALE, error_image
+            from ..io import write_image
+
+            floats = Path(verify_image).suffix.lower() in FLOAT_SUFFIXES
+            outputs.append(write_image(verify_image, v.error if floats else error_image(v.error),
+                                       meta={"normalkit:verify": "mean angular error per texel, degrees" if floats
+                                             else f"black 0 deg .. white {ERROR_SCALE:g} deg, dark blue: no point"},
+                                       overwrite=overwrite))
     except BaseException:  # all of them or none (an interrupt included)
         for p in outputs:
             p.unlink(missing_ok=True)
@@ -379,7 +400,8 @@ def bake(high: list[PathLike], low: PathLike, output: PathLike, options: BakeOpt
                  f"{fb.get('nearest', 0)} nearest-point fills), {sum(rep.seconds.values()):.2f} s")
     if extra:
         lines.append("wrote " + ", ".join(f"{p} ({name.replace('_', ' ')})" for name, p in extra.items()))
-    return Result(outputs=outputs, report=summary, notes=list(rep.notes), summary="\n".join(lines), data=result)
+    return Result(outputs=outputs, report=summary, notes=list(rep.notes), warnings=list(rep.warnings),
+                  summary="\n".join(lines), data=result)
 
 
 def write_bake_map(path: Path, name: str, result: Any, options: BakeOptions, entry: dict, *,
