@@ -103,8 +103,10 @@ RENDER_EXAMPLES = """examples:
 def add_parsers(sub) -> None:
     r = sub.add_parser("render", help="render a mesh file or a built-in scene with per-pixel normals",
                        epilog=RENDER_EXAMPLES)
-    r.add_argument("scene", metavar="SCENE", help="a .gltf/.glb/.obj/.ply file, or rocks-sphere, brick-wall, "
-                   "brick-wall-geometry, cube")
+    from ..scene import BUILTIN_SCENES, MESH_SUFFIXES
+
+    r.add_argument("scene", metavar="SCENE", help=f"a mesh file ({'/'.join(MESH_SUFFIXES)}), or a built-in scene: "
+                   f"{', '.join(BUILTIN_SCENES)}")
     r.add_argument("-o", "--output", required=True, help=".png/.tga/.tif (colour) or .npy/.exr (an AOV, float)")
     r.add_argument("--normal-map", metavar="MAP", help="use this normal map on every material")
     r.add_argument("--albedo", metavar="TEX", help="use this base-colour texture on every material")

@@ -32,6 +32,7 @@ from ..errors import NormalkitError
 from ..mesh import Mesh
 from ..scene import ImageData, Instance, Material, Scene, TextureRef
 from ._corners import corner_meshes
+from .mtl import mime_of
 
 CHILD_SECONDS = 600  #: the longest a file may take to parse
 #: the child's address space: this many bytes per byte of the file, at least CHILD_MIN_BYTES (a file whose
@@ -95,7 +96,7 @@ def _scene(p: Path, meta: dict, arrays: dict) -> Scene:
                 if blob is None:
                     return None
             image_of[key] = len(images)
-            images.append(ImageData(blob, _mime(blob), tex.get("name", "")))
+            images.append(ImageData(blob, mime_of(blob), tex.get("name", "")))
         return image_of[key]
 
     materials: list[Material] = []
@@ -134,24 +135,12 @@ def _scene(p: Path, meta: dict, arrays: dict) -> Scene:
             instances.append(Instance(mesh, world, (int(node["mesh"]), part), name=node["name"]))
     if not instances:
         raise NormalkitError(f"{p}: holds no triangles")
-    return Scene(instances=instances, materials=materials or [Material(name="default")], images=images, path=str(p))
+    return Scene(instances=instances, materials=materials or [Material(name="default")], images=images, path=str(p),
+                 shading="pbr" if materials else "phong")
 
 
 def _external(p: Path, tex: dict) -> bytes | None:
     """A texture the FBX names but does not hold: read from the model's folder only (refused outside it)."""
-    rel = tex.get("relative_filename") or ""
-    if not rel:
-        return None
-    folder = p.resolve().parent
-    target = (folder / rel.replace("\\", "/")).resolve()
-    if folder not in target.parents:
-        raise NormalkitError(f"{p}: texture {rel[:80]!r}: outside the model's folder; refused")
-    return target.read_bytes() if target.is_file() else None
+    from .mtl import beside_model
 
-
-def _mime(blob: bytes) -> str:
-    if blob.startswith(b"\x89PNG"):
-        return "image/png"
-    if blob.startswith(b"\xff\xd8"):
-        return "image/jpeg"
-    return "application/octet-stream"
+    return beside_model(p, tex.get("relative_filename") or "")

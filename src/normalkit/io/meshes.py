@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import NormalkitError
 from ..mesh import Mesh
-from ..scene import Instance, Material, Scene
+from ..scene import MESH_SUFFIXES, Instance, Material, Scene
 from .gltf import read_gltf
 
 
@@ -33,7 +33,8 @@ def _read_trimesh(path: Path) -> Scene:
         raise NormalkitError(f"{path}: not a readable {path.suffix[1:].upper()} file ({type(exc).__name__}: {exc})") \
             from None
     try:  # trimesh computes attributes lazily: its errors for a damaged file can surface here too
-        instances = [inst for node in ts.graph.nodes_geometry if (inst := _instance(path, ts, node)) is not None]
+        made = [(inst, node) for node in ts.graph.nodes_geometry if (inst := _instance(path, ts, node)) is not None]
+        instances, nodes = [m[0] for m in made], [m[1] for m in made]
     except NormalkitError:
         raise
     except Exception as exc:
@@ -41,7 +42,21 @@ def _read_trimesh(path: Path) -> Scene:
             from None
     if not instances:
         raise NormalkitError(f"{path}: holds no triangles")
-    return Scene(instances=instances, materials=[Material(name="default")], path=str(path))
+    materials, images = ({}, []) if path.suffix.lower() != ".obj" else _obj_materials(path)
+    if not materials:
+        return Scene(instances=instances, materials=[Material(name="default")], path=str(path))
+    order = list(materials)  # each part's material by the name trimesh gave it (its usemtl), else the default
+    for inst, node in zip(instances, nodes, strict=True):
+        used = getattr(getattr(ts.geometry[ts.graph[node][1]].visual, "material", None), "name", None)
+        inst.mesh = inst.mesh.with_(material=order.index(used) if used in materials else len(order))
+    return Scene(instances=instances, materials=[*materials.values(), Material(name="default")], images=images,
+                 path=str(path))
+
+
+def _obj_materials(path: Path):
+    from .mtl import read_obj_materials
+
+    return read_obj_materials(path)
 
 
 def _instance(path: Path, ts, node) -> Instance | None:
@@ -110,6 +125,7 @@ LOADERS: dict[str, Callable[[Path], Scene]] = {
     ".gltf": read_gltf, ".glb": read_gltf, ".obj": _read_trimesh, ".ply": _read_trimesh, ".fbx": _read_fbx,
     ".usd": _read_usd, ".usda": _read_usd, ".usdc": _read_usd, ".usdz": _read_usd,
 }
+assert set(LOADERS) == set(MESH_SUFFIXES), "the readers and the suffixes the help names differ"
 
 
 def load_scene(path: str | os.PathLike) -> Scene:

@@ -116,7 +116,8 @@ def read_usd(path: Path) -> Scene:
             instances.append(Instance(mesh, root @ world, (-1, -1), name=str(name)))
     if not instances:
         raise NormalkitError(f"{p}: holds no meshes")
-    return Scene(instances=instances, materials=materials or [Material(name="default")], images=images, path=str(p))
+    return Scene(instances=instances, materials=materials or [Material(name="default")], images=images, path=str(p),
+                 shading="pbr" if materials else "phong")
 
 
 def _interpolated(p: Path, name: str, values: np.ndarray, indices: np.ndarray | None, interpolation: str,
@@ -468,6 +469,25 @@ def _texture_scale_bias(slot: str, material: Material, ref: TextureRef) -> tuple
     return (f, f, f, 1.0), None
 
 
+def _prim_names(names: list[str], fallback: str, taken: set[str] | None = None) -> list[str]:
+    """USD prim names that keep the given names (``Material_MR`` stays ``Material_MR``): made valid identifiers
+    where they are not (``wheel.001`` -> ``wheel_001``), ``fallback<i>`` for an empty one, ``_2``, ``_3`` ... where
+    two are equal."""
+    from pxr import Tf
+
+    used = set(taken or ())
+    out = []
+    for i, name in enumerate(names):
+        base = Tf.MakeValidIdentifier(name[:60]) if name else f"{fallback}{i}"
+        pick, n = base, 1
+        while pick in used:
+            n += 1
+            pick = f"{base}_{n}"
+        used.add(pick)
+        out.append(pick)
+    return out
+
+
 def _write_stage(layer: Path, scene: Scene, texture_paths: dict[int, str]) -> None:
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
@@ -477,8 +497,9 @@ def _write_stage(layer: Path, scene: Scene, texture_paths: dict[int, str]) -> No
     root = UsdGeom.Xform.Define(stage, "/Root")
     stage.SetDefaultPrim(root.GetPrim())
     mats = []
+    material_names = _prim_names([m.name for m in scene.materials], "material")
     for i, material in enumerate(scene.materials):
-        where = f"/Root/Materials/material{i}"
+        where = f"/Root/Materials/{material_names[i]}"
         mat = UsdShade.Material.Define(stage, where)
         shader = UsdShade.Shader.Define(stage, f"{where}/surface")
         shader.CreateIdAttr("UsdPreviewSurface")
@@ -516,12 +537,12 @@ def _write_stage(layer: Path, scene: Scene, texture_paths: dict[int, str]) -> No
             (shader.GetInput(slot) or shader.CreateInput(slot, kind)).ConnectToSource(out)
         mat.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
         mats.append(mat)
+    node_names = _prim_names([inst.name or inst.mesh.name for inst in scene.instances], "mesh", taken={"Materials"})
     for k, inst in enumerate(scene.instances):
         m = inst.mesh
-        name = "".join(c if c.isalnum() else "_" for c in (inst.name or m.name or f"mesh{k}"))[:60] or "mesh"
-        xf = UsdGeom.Xform.Define(stage, f"/Root/n{k}_{name}")
+        xf = UsdGeom.Xform.Define(stage, f"/Root/{node_names[k]}")  # the node's name, as the reader gives it back
         xf.AddTransformOp().Set(Gf.Matrix4d(np.asarray(inst.world, np.float64).T.tolist()))
-        mesh = UsdGeom.Mesh.Define(stage, f"/Root/n{k}_{name}/mesh")
+        mesh = UsdGeom.Mesh.Define(stage, f"/Root/{node_names[k]}/mesh")
         mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(m.positions, np.float32)))
         mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(m.faces), 3, np.int32)))
         mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.ascontiguousarray(m.faces.reshape(-1), np.int32)))

@@ -119,8 +119,9 @@ class RenderOptions(Options):
         None, "a light (repeat for several); dir points toward the light (default: the file's lights, else one "
         "from upper left). pbr units: lux for dir (default 2), candela for point (default 1)",
         metavar="dir:X,Y,Z|point:X,Y,Z[:I]", validate=parse_light)
-    shading: str | None = option(None, "lighting: pbr (glTF metallic-roughness, the default for .gltf/.glb) or phong "
-                                 "(the lecture's Blinn-Phong, the default for the built-in scenes and .obj/.ply)",
+    shading: str | None = option(None, "lighting: pbr (glTF metallic-roughness, the default for files whose "
+                                 "materials are: glTF, FBX, USD) or phong (the lecture's Blinn-Phong, the default for "
+                                 "the built-in scenes, .obj/.mtl and .ply)",
                                  metavar="{pbr,phong}", validate=check_shading)
     normals: str = option("normal-mapped", "where the shading normal comes from; world-space uses the map as world "
                           "normals: the lecture's wrong way", choices=NORMALS)
@@ -272,6 +273,7 @@ def render(scene: str, output: PathLike, options: RenderOptions = RenderOptions(
     """Render a mesh file or a built-in scene (``rocks-sphere``, ``brick-wall``, ``cube`` ...) to ``output``:
     colour (.png/.tga/.tif) or, with ``aov``, float data (.npy/.exr). ``normal_map`` and ``albedo`` replace
     every material's textures."""
+    options = RenderOptions.of(options)  # the options, or a mapping of them by name
     import numpy as np
 
     from ..io import write_image
@@ -313,8 +315,7 @@ def render(scene: str, output: PathLike, options: RenderOptions = RenderOptions(
         camera.ortho = o.ortho
     if o.fov is not None:
         camera.fov = o.fov
-    gltf = Path(scene).suffix.lower() in (".gltf", ".glb")
-    shading = o.shading or ("pbr" if gltf else "phong")
+    shading = o.shading or the_scene.shading  # the file's materials decide (Scene.shading), whatever the format
     settings = RenderSettings(size=size, camera=camera, shading=shading, normals=o.normals, frame=o.frame,
                               aov=o.aov, samples=o.samples, environment=environment, exposure=o.exposure,
                               tone_mapping=o.tone_mapping, background=parse_background(o.background),
@@ -329,7 +330,7 @@ def render(scene: str, output: PathLike, options: RenderOptions = RenderOptions(
         notes.append(f"{scene}: lit by its {len(the_scene.lights)} KHR_lights_punctual light(s)"
                      + (" (the first 8)" if len(the_scene.lights) > 8 else ""))
     notes += _unsupported_note(the_scene, scene)
-    if shading == "phong" and gltf:
+    if shading == "phong" and the_scene.shading == "pbr":
         notes.append(f"{scene}: --shading phong ignores metalness, roughness and the environment")
     with naming(scene):
         result = Renderer().render(the_scene, settings)

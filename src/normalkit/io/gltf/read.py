@@ -295,4 +295,5 @@ def _read_gltf(p: Path, r: _Reader) -> Scene:
     for ni in roots:
         visit(ni, np.eye(4), 0)
     return Scene(instances=instances, materials=[_material(doc, m) for m in doc.materials or []],
-                 images=[r.image(i) for i in range(len(doc.images or []))], lights=lights, document=doc, path=str(p))
+                 images=[r.image(i) for i in range(len(doc.images or []))], lights=lights, document=doc, path=str(p),
+                 shading="pbr")  # glTF's materials are metallic-roughness, and a primitive without one too
