@@ -89,6 +89,23 @@ def bench_cli(size: int, repeat: int) -> None:
         print(f"    peak memory of that process: {peak:.0f} MB")
 
 
+def bench_check(size: int, repeat: int) -> None:
+    """`check` of a size² map beside `generate` of the same size (the issue's yardstick): time and peak memory
+    of each whole process; check works strip by strip, so its memory stays bounded as the map grows."""
+    exe = Path(sys.executable).with_name("normalkit")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        src = _height_png(tmp, size)
+        gen_cmd = [str(exe), "generate", str(src), "-o", str(tmp / "n.png"), "--strength", "4", "--force"]
+        _run(gen_cmd)
+        check_cmd = [str(exe), "check", str(tmp / "n.png")]
+        _run(check_cmd)
+        ours = statistics.median(_run(check_cmd) for _ in range(repeat))
+        base = statistics.median(_run(gen_cmd) for _ in range(repeat))
+        report(f"normalkit check {size}² 8-bit PNG", ours, "normalkit generate, same size (same run)", base)
+        print(f"    peak memory: check {_peak_rss_mb(check_cmd):.0f} MB, generate {_peak_rss_mb(gen_cmd):.0f} MB")
+
+
 def _peak_rss_mb(cmd: list[str]) -> float:
     """Peak resident memory of ``cmd`` alone: measured by a fresh parent whose only child it is."""
     probe = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, capture_output=True); "
@@ -226,7 +243,7 @@ def bench_bake(size: int, repeat: int) -> None:
 
 
 BENCHES = {"generate": bench_generate, "cli": bench_cli, "tangents": bench_tangents, "render": bench_render,
-           "bake": bench_bake}
+           "bake": bench_bake, "check": bench_check}
 
 
 def main() -> int:
