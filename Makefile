@@ -15,7 +15,8 @@ NEED_NODE := $(shell command -v node >/dev/null && command -v npm >/dev/null || 
 NEED_VENV := $(shell $(PYTHON) -c 'import ensurepip' 2>/dev/null || echo python3-venv)
 NEED_CHROMIUM := $(shell command -v chromium >/dev/null || echo chromium)
 NEED_NVTT := $(shell command -v nvdecompress >/dev/null || echo libnvtt-bin)
-NEED_BLENDER := $(shell command -v blender >/dev/null || echo blender)
+# Blender with NumPy for its Python (tests/tools/blender_*.py import it; Debian's blender does not pull it in)
+NEED_BLENDER := $(shell command -v blender >/dev/null && [ -d /usr/lib/python3/dist-packages/numpy ] || echo blender python3-numpy)
 DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT))
 
 .PHONY: demo test lint typecheck unit fuzz bench sysdeps clean
@@ -45,9 +46,9 @@ sysdeps:
 	@# Blender apart: the largest, and only some tests use it (a failure here leaves the others installed)
 	@if [ -n "$(NEED_BLENDER)" ]; then \
 		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
-			echo "installing Debian packages: blender"; \
-			( (DEBIAN_FRONTEND=noninteractive apt-get install -y -qq blender >/dev/null 2>&1 || (apt-get update -qq && \
-			   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq blender >/dev/null)) ) \
+			echo "installing Debian packages: $(NEED_BLENDER)"; \
+			( (DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(NEED_BLENDER) >/dev/null 2>&1 || (apt-get update -qq && \
+			   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(NEED_BLENDER) >/dev/null)) ) \
 				|| echo "warning: could not install blender; the tests that need it will skip"; \
 		else echo "note: not installed (tests that need it will skip): blender"; fi; \
 	fi
