@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+NATIVE := $(VENV)/.native
 # Debian packages, each installed only when what it provides is missing:
 #   EGL + Mesa (headless OpenGL), GEGL (a peer in tests), node + npm (the Khronos glTF validator in tests),
 #   Chromium (the studio's page tests, through Playwright with executable_path=/usr/bin/chromium),
@@ -15,9 +16,11 @@ NEED_NODE := $(shell command -v node >/dev/null && command -v npm >/dev/null || 
 NEED_VENV := $(shell $(PYTHON) -c 'import ensurepip' 2>/dev/null || echo python3-venv)
 NEED_CHROMIUM := $(shell command -v chromium >/dev/null || echo chromium)
 NEED_NVTT := $(shell command -v nvdecompress >/dev/null || echo libnvtt-bin)
+# the compiled kernels (native/) are built when the package is installed: a C++17 compiler and CMake
+NEED_CXX := $(shell command -v g++ >/dev/null || echo g++) $(shell command -v cmake >/dev/null || echo cmake)
 # Blender with NumPy for its Python (tests/tools/blender_*.py import it; Debian's blender does not pull it in)
 NEED_BLENDER := $(shell command -v blender >/dev/null && [ -d /usr/lib/python3/dist-packages/numpy ] || echo blender python3-numpy)
-DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT))
+DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT) $(NEED_CXX))
 
 .PHONY: demo test lint typecheck unit fuzz bench sysdeps clean
 
@@ -31,7 +34,12 @@ $(STAMP): pyproject.toml | sysdeps
 		mikktspace@1.1.1 three@0.187.0 ktx-parse@1.1.0 @khronosgroup/gltf-viewer@1.1.0 >/dev/null 2>&1 || echo "note: npm tools not installed; their tests will skip"; fi
 	@# numba compiles the kernels once for this machine (about a minute), so no first run waits for it
 	$(BIN)/normalkit compile
-	@touch $(STAMP)
+	@touch $(STAMP) $(NATIVE)
+
+# the compiled kernels again when their sources change (an editable install builds them once)
+$(NATIVE): $(STAMP) CMakeLists.txt $(wildcard native/*.cpp native/*.h)
+	$(BIN)/pip install -q --no-deps -e .
+	@touch $(NATIVE)
 
 # Installs what is missing, where we may (root with apt-get). A failure is reported, not fatal:
 # the tests that need a missing tool skip and say why.
@@ -53,25 +61,25 @@ sysdeps:
 		else echo "note: not installed (tests that need it will skip): blender"; fi; \
 	fi
 
-demo: sysdeps $(STAMP)
+demo: sysdeps $(NATIVE)
 	$(BIN)/normalkit demo -o demo-out
 
-lint: $(STAMP)
+lint: $(NATIVE)
 	$(BIN)/ruff check src tests benchmarks
 
-typecheck: $(STAMP)
+typecheck: $(NATIVE)
 	$(BIN)/mypy src
 
-unit: $(STAMP)
+unit: $(NATIVE)
 	$(BIN)/pytest -q
 
 test: sysdeps lint typecheck unit
 
 # The long run of the property-based reader suite: about 10^5 cases (12 readers x 8,500), random seeds.
-fuzz: $(STAMP)
+fuzz: $(NATIVE)
 	FUZZ_EXAMPLES=8500 FUZZ_RANDOM=1 $(BIN)/pytest -q -p no:cacheprovider tests/test_fuzz.py
 
-bench: $(STAMP)
+bench: $(NATIVE)
 	$(BIN)/python benchmarks/run.py
 
 clean:

@@ -61,11 +61,11 @@ def test_bad_shapes_and_bits_are_named():
 
 
 def test_the_compiled_renormalize_gives_the_numpy_expressions_bits():
-    """Large maps are renormalised by one compiled pass (normalkit._quantize.renormalize_kernel): the same bits
+    """Large maps are renormalised by one compiled pass (native/kernels.cpp's renormalize): the same bits
     as the NumPy expression it replaces (a Fortran-ordered copy still takes that path), edge cases included."""
     import warnings
 
-    from normalkit._quantize import renormalize_kernel
+    from normalkit._native import renormalize as renormalize_kernel
 
     rng = np.random.default_rng(11)
     n = rng.standard_normal((300, 256, 3)).astype(np.float32)

@@ -209,7 +209,7 @@ def test_the_encoders_palette_is_texture2ddecoders():
     every entry of 2,000 random endpoint pairs, both modes."""
     import texture2ddecoder
 
-    from normalkit.maps._bc5 import _palette
+    from .twins.bc5 import _palette  # the compiled encoder's twin: its blocks are the same bytes (test_native)
 
     rng = np.random.default_rng(3)
     pal = np.empty(8, np.int64)

@@ -311,17 +311,24 @@ def test_a_longer_wall_is_framed_whole(tmp_path):
 
 
 def test_the_first_run_says_that_kernels_compile_and_later_runs_do_not(tmp_path, textures):
-    """A fresh numba cache (its own NUMBA_CACHE_DIR): the note once, then silence."""
+    """A fresh numba cache (its own NUMBA_CACHE_DIR): the note once, then silence, for a command whose kernels
+    are still numba's (tangents: MikkTSpace); never for one whose kernels are compiled with the package."""
+    from normalkit.io import write_gltf
+    from normalkit.mesh import uv_sphere
+    from normalkit.scene import Instance, Scene
+
     n = tmp_path / "n.png"
     write_normal_map(n, np.dstack([np.zeros((8, 8, 2)), np.ones((8, 8))]).astype(np.float32))
+    mesh = write_gltf(tmp_path / "s.glb", Scene(instances=[Instance(uv_sphere(6, 8), np.eye(4))]))
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    notes = []
+    notes: dict[str, list[bool]] = {"convert": [], "tangents": []}
     for i in range(2):
-        p = subprocess.run([sys.executable, "-m", "normalkit", "convert", str(n), "-o", str(tmp_path / f"c{i}.png")],
-                           capture_output=True, text=True, env=env, timeout=300)
-        assert p.returncode == 0, p.stderr
-        notes.append("compiling normalkit's kernels" in p.stderr)
-    assert notes == [True, False]
+        for command, src, out in (("convert", n, f"c{i}.png"), ("tangents", mesh, f"t{i}.glb")):
+            p = subprocess.run([sys.executable, "-m", "normalkit", command, str(src), "-o", str(tmp_path / out)],
+                               capture_output=True, text=True, env=env, timeout=300)
+            assert p.returncode == 0, p.stderr
+            notes[command].append("compiling normalkit's kernels" in p.stderr)
+    assert notes == {"convert": [False, False], "tangents": [True, False]}
 
 
 @pytest.mark.parametrize("closed", [1, 2])

@@ -10,8 +10,6 @@ from __future__ import annotations
 import time
 from typing import IO
 
-import numpy as np
-
 
 def warm_up(log: IO[str] | None = None) -> float:
     """Call each kernel with the signatures the commands use; returns the seconds it took."""
@@ -21,29 +19,8 @@ def warm_up(log: IO[str] | None = None) -> float:
         if log is not None:
             print(f"[{time.perf_counter() - t0:5.1f}s] compiling {what}", file=log, flush=True)
 
-    from .codec import encode
-    from .generate import normals_from_height
-
-    say("generate")
-    for dtype in (np.uint8, np.uint16, np.float32):
-        for bits in (None, 8, 16):
-            normals_from_height(np.zeros((8, 8), dtype), bits=bits)
-    normals_from_height(np.zeros((8, 8), np.float32), scales="fine")
-    normals_from_height(np.zeros((8, 8), np.uint8), bits=8, dither=True)
-    encode(np.zeros((2, 2, 3), np.float32), bits=8)
-    from ._quantize import renormalize_kernel
-    from .generate.surface import ambient_occlusion
-    from .maps._bc5 import encode_bc5
-
-    v = np.ones((4, 4, 3), np.float32)
-    renormalize_kernel(v, np.empty_like(v))
-    encode_bc5(v / np.sqrt(np.float32(3)), measure=True)
-    from .maps.compress import kth_smallest
-
-    kth_smallest(np.zeros(1 << 16, np.float32), 0)  # the p99 of large maps' reports
-
-    ambient_occlusion(np.zeros((4, 4), np.float32), strength=1.0, radius=2, directions=4)
-    encode(np.zeros((2, 2, 3), np.float32), bits=16)
+    # normals from height, quantisation, renormalisation, BC5, the radix select, generate's AO, welding and
+    # Lengyel's tangents are compiled with the package (native/): nothing to do for them here
 
     from .mesh import uv_sphere
     from .tangents import compute_tangents

@@ -56,7 +56,7 @@ def encode(normals: NDArray, *, bits: int = 8, dither: bool = False, seed: int =
     normals = np.ascontiguousarray(normals, dtype=np.float32)
     if normals.ndim != 3:
         raise NormalkitError(f"normals: expected shape (H, W, C), got {normals.shape}")
-    from ._quantize import encode_kernel
+    from ._native import encode as encode_kernel  # native/kernels.cpp
 
     out = np.empty(normals.shape, dtype=np.uint8 if bits == 8 else np.uint16)
     flip = 1 if parse_green(y) is GreenChannel.DIRECTX and normals.shape[2] > 1 else -1
@@ -127,7 +127,7 @@ def renormalize(normals: NDArray) -> NDArray:
     _check_vectors(normals)
     n = np.asarray(normals, dtype=np.float32)
     if n.size >= 3 << 16 and n.flags.c_contiguous:  # large maps: one compiled pass, the same bits (tested)
-        from ._quantize import renormalize_kernel
+        from ._native import renormalize as renormalize_kernel  # native/kernels.cpp
 
         out = np.empty_like(n)
         renormalize_kernel(n, out)

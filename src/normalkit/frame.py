@@ -9,9 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .catalog import FRAMES
 from .errors import NormalkitError
-
-FRAMES = ("mikktspace", "orthonormal")
 
 
 def tangent_frame(vn: NDArray, vt: NDArray, w: NDArray, *,

@@ -10,11 +10,6 @@ from numpy.typing import NDArray
 
 from .mesh import Mesh
 
-#: the scenes ``render`` draws by name (normalkit.scenes builds them)
-BUILTIN_SCENES = ("rocks-sphere", "brick-wall", "brick-wall-geometry", "cube")
-#: the mesh files normalkit reads (normalkit.io.meshes.LOADERS reads them)
-MESH_SUFFIXES = (".gltf", ".glb", ".fbx", ".usd", ".usda", ".usdc", ".usdz", ".obj", ".ply")
-
 
 @dataclass
 class TextureRef:

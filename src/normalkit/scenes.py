@@ -10,13 +10,14 @@ from functools import lru_cache
 
 import numpy as np
 
+from .catalog import BUILTIN_SCENES
 from .generate import normals_from_height
 from .mesh import Mesh, brick_wall_geometry, cube, plane, uv_sphere
-from .scene import BUILTIN_SCENES, ImageData, Instance, Material, Scene, TextureRef
+from .scene import ImageData, Instance, Material, Scene, TextureRef
 from .tangents import compute_tangents
 from .textures import bricks, rocks
 
-BUILTIN = BUILTIN_SCENES  # declared with the scene objects, where importing is cheap
+BUILTIN = BUILTIN_SCENES  # declared in normalkit.catalog, where importing is cheap
 
 
 @lru_cache(maxsize=4)

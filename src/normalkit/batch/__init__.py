@@ -8,11 +8,28 @@ on Dask, ``driver`` ties it together.
 docs/scaling.md says how to use it on a laptop and on a cluster.
 """
 
-from .driver import group_jobs, run_jobs
-from .executors import DaskExecutor, LocalExecutor, connect
-from .jobs import Job, Result, run_group, run_job
-from .ledger import Ledger
-from .manifest import read_manifest
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+#: names by the module that holds them, imported when first used (the command line's parser reads
+#: normalkit.batch.options at start-up, and that should not load the driver, Dask's client or the ledger)
+_LAZY = {"group_jobs": "driver", "run_jobs": "driver", "DaskExecutor": "executors", "LocalExecutor": "executors",
+         "connect": "executors", "Job": "jobs", "Result": "jobs", "run_group": "jobs", "run_job": "jobs",
+         "Ledger": "ledger", "read_manifest": "manifest"}
 
 __all__ = ["DaskExecutor", "Job", "Ledger", "LocalExecutor", "Result", "connect", "group_jobs", "read_manifest",
            "run_group", "run_job", "run_jobs"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -115,9 +115,9 @@ def run_group(jobs: list[Job], threads: int | None = None) -> list[Result]:
     if threads is None:
         threads = _worker_threads()
     if threads:
-        import numba
+        from .._threads import use_threads
 
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
+        use_threads(threads, process=True)
     return [run_job(j) for j in jobs]
 
 

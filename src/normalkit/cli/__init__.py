@@ -43,6 +43,12 @@ def entry() -> None:  # pragma: no cover - the console script
     """``normalkit`` console script: signal handlers first, then :func:`main`, then leave without interpreter
     teardown (every output is renamed into place before ``main`` returns; what remains is llvmlite's teardown,
     ~0.25 s that does nothing for us)."""
+    if sys.argv[1:] == ["--version"]:  # nothing to load for it: answered before any import
+        from .. import __version__
+
+        print(f"normalkit {__version__}")
+        sys.stdout.flush()
+        os._exit(0)
     from .. import _signals
 
     _signals.install_signal_handlers()

@@ -11,19 +11,6 @@ from ._common import add_options, dump_json, force_option, note_compiling, show
 from .batching import add_batch_options
 
 
-def _generate_kernels():
-    from .._quantize import encode_kernel
-    from ..generate._kernels import gradient_kernel, normals_kernel
-
-    return normals_kernel, gradient_kernel, encode_kernel
-
-
-def _convert_kernels():
-    from .._quantize import encode_kernel
-
-    return (encode_kernel,)
-
-
 def run_many(command: str, args: argparse.Namespace, out: IO[str], err: IO[str], *, name: str,
              suffixes: tuple[str, ...] | None = None, kernels=None, **kwargs: Any) -> int:
     """One input to one file, or many inputs into the folder ``args.output`` (a batch: see cli/batching.py).
@@ -58,11 +45,11 @@ def cmd_generate(args, out: IO[str], err: IO[str]) -> int:
         first = next(iter(also))
         raise NormalkitError(f"--{first}: names one file, so it goes with one input and -o FILE (not a folder batch)")
     extra: dict[str, Any] = {"also": also} if also else {}
-    return run_many("generate", args, out, err, name="{stem}_normal", kernels=_generate_kernels, **extra)
+    return run_many("generate", args, out, err, name="{stem}_normal", **extra)
 
 
 def cmd_convert(args, out: IO[str], err: IO[str]) -> int:
-    return run_many("convert", args, out, err, name="{stem}", kernels=_convert_kernels)
+    return run_many("convert", args, out, err, name="{stem}")
 
 
 def cmd_check(args, out: IO[str], err: IO[str]) -> int:

@@ -103,7 +103,7 @@ RENDER_EXAMPLES = """examples:
 def add_parsers(sub) -> None:
     r = sub.add_parser("render", help="render a mesh file or a built-in scene with per-pixel normals",
                        epilog=RENDER_EXAMPLES)
-    from ..scene import BUILTIN_SCENES, MESH_SUFFIXES
+    from ..catalog import BUILTIN_SCENES, MESH_SUFFIXES
 
     r.add_argument("scene", metavar="SCENE", help=f"a mesh file ({'/'.join(MESH_SUFFIXES)}), or a built-in scene: "
                    f"{', '.join(BUILTIN_SCENES)}")

@@ -102,7 +102,8 @@ def normals_from_height(
     >>> normals_from_height(np.zeros((4, 4), np.float32), bits=8)[0, 0].tolist()  # flat
     [128, 128, 255]
     """
-    from ._kernels import gradient_kernel, normals_kernel
+    from .._native import gradient as gradient_kernel  # native/kernels.cpp
+    from .._native import normals as normals_kernel
 
     h = _check_height(height)
     strength, kernel, edges, min_z, dither = GenerateOptions.checked(strength=strength, kernel=kernel, edges=edges,
@@ -154,19 +155,16 @@ def normals_from_height(
 
 
 def preload(height_dtype: type = np.uint8, bits: int | None = 8) -> None:
-    """Import and load the compiled kernel for this height dtype and output depth.
-
-    Loading numba plus a cached parallel kernel takes ~0.5 s of mostly GIL-holding work; the CLI runs
-    this on a thread while the input image decodes (which releases the GIL), so the two overlap.
-    """
+    """Import the compiled kernels (native/kernels.cpp: a shared library, a few milliseconds) and run them once
+    on a tiny input; the CLI does it on a thread while the input image decodes."""
     normals_from_height(np.zeros((5, 5), height_dtype), bits=bits)
 
 
 def _blocks() -> int:
     """Row blocks per kernel call: a few per thread, so uneven cores still finish together."""
-    import numba
+    from .._native import threads
 
-    return 16 * numba.get_num_threads()
+    return 16 * threads()
 
 
 def _weights(scales: str | tuple[float, ...] | list[float] | None) -> tuple[float, ...]:

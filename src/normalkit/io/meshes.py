@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..catalog import MESH_SUFFIXES
 from ..errors import NormalkitError
 from ..mesh import Mesh
-from ..scene import MESH_SUFFIXES, Instance, Material, Scene
+from ..scene import Instance, Material, Scene
 from .gltf import read_gltf
 
 

@@ -164,7 +164,7 @@ def degrees_summary(deg: NDArray) -> tuple[float, float, float]:
 def kth_smallest(values: NDArray, k: int) -> float:
     """The k-th smallest (from 0) of an array, as ``np.partition(values, k)[k]`` gives it, in linear time
     whatever the values: a large float32 array by a radix select on its bits (the 16 high bits counted, then the
-    16 low bits of the values in the k-th's bin: ``normalkit.maps._select.bits_histogram``), other arrays by
+    16 low bits of the values in the k-th's bin: native/kernels.cpp's ``bits_histogram``), other arrays by
     ``np.partition``. np.partition's introselect takes 2-3 s on a 4096² map of mostly equal angles (a flat
     map's); the radix select 0.05 s on any map (tests/test_compress.py checks both agree)."""
     v = np.ascontiguousarray(np.asarray(values).ravel())
@@ -172,7 +172,7 @@ def kth_smallest(values: NDArray, k: int) -> float:
         raise NormalkitError(f"k: {k} is outside 0 .. {v.size - 1}")
     if v.dtype != np.float32 or v.size < 1 << 16:
         return np.partition(v, k)[k]
-    from ._select import bits_histogram
+    from .._native import bits_histogram
 
     bits = v.view(np.uint32)
     # IEEE order as unsigned order: negatives reversed (all bits flipped), positives above them (sign bit set);

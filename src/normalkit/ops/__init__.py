@@ -21,10 +21,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..catalog import BUILTIN_SCENES
 from ..errors import NormalkitError
 from ..generate.options import GenerateOptions
 from ..options import Options
-from ..scene import BUILTIN_SCENES
 from ._result import Result
 from .maps import BlendOptions, CheckOptions, ConvertOptions, EncodeOptions, HeightOptions, MipsOptions
 from .meshes import BakeOptions, InfoOptions, TangentsOptions

@@ -63,11 +63,9 @@ class BakeOptions(Options):
 
 
 def tangent_kernels(method: str) -> tuple:
-    """The numba kernels a method runs (for the first-run note)."""
+    """The numba kernels a method runs (for the first-run note): Lengyel's is compiled with the package."""
     if method == "lengyel":
-        from ..tangents.lengyel import _lengyel_kernel
-
-        return (_lengyel_kernel,)
+        return ()
     from ..tangents import _mikk_kernel as mk
 
     return tuple(getattr(mk, n) for n in dir(mk) if hasattr(getattr(mk, n), "_cache"))

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..catalog import FRAMES
 from ..errors import NormalkitError
-from ..frame import FRAMES
 from ..generate.options import GREEN
 from ..options import Options, option
 from ._files import check_output, naming

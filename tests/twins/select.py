@@ -1,5 +1,4 @@
-"""The compiled part of :func:`normalkit.maps.compress.kth_smallest`: a histogram of float32 bit patterns."""
-
+"""Twin of native/kernels.cpp's radix-select histogram (was normalkit.maps._select; numba)."""
 from __future__ import annotations
 
 import numba

@@ -1,4 +1,4 @@
-"""Compiled kernels for normals from height (numba, parallel over blocks of rows).
+"""Twin of native/kernels.cpp's normals from height (was normalkit.generate._kernels; numba).
 
 Each output row keeps a small window of 2r+1 padded float32 rows, so there is no padded copy of the
 whole image: the 8-bit height is converted on the fly. Edges:
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .._quantize import store_row
+from .quantize import store_row
 
 
 @numba.njit(inline="always", cache=True)

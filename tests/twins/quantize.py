@@ -1,8 +1,6 @@
-"""Compiled quantisation kernels (numba): loaded only when something is encoded.
-
-The rule is that of :mod:`normalkit.codec` (docs/conventions.md): ``c = floor((n / 2 + 1/2) * (2^bits - 1) + 1/2)``,
-and DirectX's green is the OpenGL texel flipped in the integer domain, ``(2^bits - 1) - c`` (exactly invertible).
-"""
+"""Twin of native/kernels.cpp's quantisation (was normalkit._quantize; numba). The rule is that of
+:mod:`normalkit.codec` (docs/conventions.md): ``c = floor((n / 2 + 1/2) * (2^bits - 1) + 1/2)``, and DirectX's green
+is the OpenGL texel flipped in the integer domain, ``(2^bits - 1) - c`` (exactly invertible)."""
 
 from __future__ import annotations
 

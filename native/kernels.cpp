@@ -1,0 +1,885 @@
+// normalkit's compiled kernels (issue 28): built with the package by scikit-build-core, bound with nanobind.
+//
+// The same bytes on every CPU: float32 arithmetic in the order the Python reference states it, no fast-math,
+// no FMA contraction (CMakeLists.txt sets -ffp-contract=off), no -march=native. The kernels hold no GIL and read
+// and write only inside the arrays they are given (shapes are checked here, before any loop).
+//
+// What is here so far: normals from height (normalkit.generate._kernels) and quantisation / renormalisation
+// (normalkit._quantize). Each kernel's Python twin is its specification (tests/test_native.py compares them).
+
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace nb = nanobind;
+
+namespace {
+
+// ------------------------------------------------------------------ threads
+// set_threads(n), for the calling thread's kernel calls (as numba's set_num_threads is); 0: NORMALKIT_THREADS,
+// else the CPU count
+thread_local int chosen_threads = 0;
+
+int thread_count() {
+    if (chosen_threads > 0) return chosen_threads;
+    if (const char *env = std::getenv("NORMALKIT_THREADS")) {
+        int n = std::atoi(env);
+        if (n > 0) return n;
+    }
+    unsigned n = std::thread::hardware_concurrency();
+    return n == 0 ? 1 : static_cast<int>(n);
+}
+
+// Calls fn(block) for block in [0, blocks) on up to thread_count() threads; each block is one thread's at a time.
+template <class F>
+void parallel_blocks(int64_t blocks, F &&fn) {
+    int threads = static_cast<int>(std::min<int64_t>(thread_count(), blocks));
+    if (threads <= 1) {
+        for (int64_t b = 0; b < blocks; ++b) fn(b);
+        return;
+    }
+    std::atomic<int64_t> next{0};
+    auto work = [&]() {
+        for (int64_t b; (b = next.fetch_add(1)) < blocks;) fn(b);
+    };
+    std::vector<std::thread> pool;
+    pool.reserve(threads - 1);
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (auto &t : pool) t.join();
+}
+
+// ------------------------------------------------------------------ quantisation (normalkit._quantize)
+inline float tpdf_noise(int64_t seed, int64_t y, int64_t x, int64_t c) {
+    uint64_t k = (static_cast<uint64_t>(seed) * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(y) * 0x85EBCA6Bull +
+                  static_cast<uint64_t>(x) * 0xC2B2AE35ull + static_cast<uint64_t>(c) * 0x27D4EB2Full) &
+                 0xFFFFFFFFull;
+    float u = 0.0f;
+    for (int i = 0; i < 2; ++i) {  // two lowbias32 hashes, subtracted
+        float sign = i == 0 ? 1.0f : -1.0f;
+        k ^= k >> 16;
+        k = (k * 0x7FEB352Dull) & 0xFFFFFFFFull;
+        k ^= k >> 15;
+        k = (k * 0x846CA68Bull) & 0xFFFFFFFFull;
+        k ^= k >> 16;
+        u += sign * static_cast<float>(k) * (1.0f / 4294967296.0f);
+    }
+    return u;
+}
+
+// One row of vectors vals (w x 3, float32) into out row y (w x channels): as is when maxv == 0, else quantised
+// with round half up, clipped to [0, maxv]; seed < 0: no dither; flip >= 0: that channel stored flipped.
+template <class T>
+void store_row(const float *vals, int64_t w, int64_t c, int64_t y, double maxv, int64_t seed, int64_t flip, T *out,
+               int64_t out_channels) {
+    if (maxv == 0.0) {
+        for (int64_t x = 0; x < w; ++x)
+            for (int64_t k = 0; k < c; ++k) out[x * out_channels + k] = static_cast<T>(vals[x * c + k]);
+        if (flip >= 0)
+            for (int64_t x = 0; x < w; ++x) out[x * out_channels + flip] = static_cast<T>(-vals[x * c + flip]);
+        return;
+    }
+    const float half = 0.5f, m = static_cast<float>(maxv), zero = 0.0f;
+    if (seed < 0) {  // the cast truncates, which is floor for v >= 0
+        for (int64_t x = 0; x < w; ++x)
+            for (int64_t k = 0; k < c; ++k) {
+                float v = (vals[x * c + k] * half + half) * m + half;
+                out[x * out_channels + k] = static_cast<T>(std::min(std::max(v, zero), m));
+            }
+    } else {
+        for (int64_t x = 0; x < w; ++x)
+            for (int64_t k = 0; k < c; ++k) {
+                float v = std::floor((vals[x * c + k] * half + half) * m + half + tpdf_noise(seed, y, x, k));
+                out[x * out_channels + k] = static_cast<T>(std::min(std::max(v, zero), m));
+            }
+    }
+    if (flip >= 0)  // in the integer domain: exactly invertible
+        for (int64_t x = 0; x < w; ++x)
+            out[x * out_channels + flip] = static_cast<T>(m - static_cast<float>(out[x * out_channels + flip]));
+}
+
+using F32Map = nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+
+template <class T>
+void encode_typed(const float *n, int64_t h, int64_t w, int64_t c, double maxv, int64_t seed, int64_t flip, T *out) {
+    nb::gil_scoped_release nogil;
+    parallel_blocks(h, [&](int64_t y) { store_row(n + y * w * c, w, c, y, maxv, seed, flip, out + y * w * c, c); });
+}
+
+void encode(F32Map n, double maxv, int64_t seed, int64_t flip, nb::ndarray<nb::ndim<3>, nb::c_contig> out) {
+    int64_t h = n.shape(0), w = n.shape(1), c = n.shape(2);
+    if (out.shape(0) != static_cast<size_t>(h) || out.shape(1) != static_cast<size_t>(w) ||
+        out.shape(2) != static_cast<size_t>(c))
+        throw std::invalid_argument("encode: out's shape differs from the vectors'");
+    if (flip >= c) throw std::invalid_argument("encode: flip is not a channel");
+    if (out.dtype() == nb::dtype<uint8_t>())
+        encode_typed(n.data(), h, w, c, maxv, seed, flip, static_cast<uint8_t *>(out.data()));
+    else if (out.dtype() == nb::dtype<uint16_t>())
+        encode_typed(n.data(), h, w, c, maxv, seed, flip, static_cast<uint16_t *>(out.data()));
+    else
+        throw std::invalid_argument("encode: out must be uint8 or uint16");
+}
+
+void renormalize(F32Map n, nb::ndarray<float, nb::ndim<3>, nb::c_contig, nb::device::cpu> out) {
+    int64_t h = n.shape(0), w = n.shape(1);
+    if (n.shape(2) != 3 || out.shape(0) != n.shape(0) || out.shape(1) != n.shape(1) || out.shape(2) != 3)
+        throw std::invalid_argument("renormalize: expected (H, W, 3) float32 arrays of one shape");
+    const float *src = n.data();
+    float *dst = out.data();
+    nb::gil_scoped_release nogil;
+    parallel_blocks(h, [&](int64_t yy) {
+        const float tiny = 1e-12f;
+        for (int64_t xx = 0; xx < w; ++xx) {
+            const float *p = src + (yy * w + xx) * 3;
+            float *q = dst + (yy * w + xx) * 3;
+            float a = p[0], b = p[1], c = p[2];
+            float length = std::sqrt(a * a + b * b + c * c);
+            if (!std::isfinite(length)) {
+                double a64 = a, b64 = b, c64 = c;
+                length = static_cast<float>(std::sqrt(a64 * a64 + b64 * b64 + c64 * c64));
+            }
+            if (length > tiny) {
+                q[0] = a / length;
+                q[1] = b / length;
+                q[2] = c / length;
+            } else {
+                q[0] = 0.0f;
+                q[1] = 0.0f;
+                q[2] = 1.0f;
+            }
+        }
+    });
+}
+
+// ------------------------------------------------------------------ normals from height (normalkit.generate._kernels)
+struct Window {
+    int64_t r, w, stride;
+    std::vector<float> rows;  // 2r+1 window rows + 2 scratch rows, each w + 2r wide
+    std::vector<float> gx, gy;
+    Window(int64_t r_, int64_t w_) : r(r_), w(w_), stride(w_ + 2 * r_), rows((2 * r_ + 3) * (w_ + 2 * r_)), gx(w_), gy(w_) {}
+    float *row(int64_t j) { return rows.data() + j * stride; }
+};
+
+// h * scale as the reference computes it: integer and float32 heights in float32, float64 in float64
+template <class H>
+inline float scaled(H v, float scale) {
+    if constexpr (std::is_same_v<H, double>)
+        return static_cast<float>(v * static_cast<double>(scale));
+    else
+        return static_cast<float>(v) * scale;
+}
+
+template <class H>
+void fill_row(const H *h, int64_t w, int64_t yy, float scale, int64_t r, bool wrap, float *buf) {
+    const H *src = h + yy * w;
+    for (int64_t x = 0; x < w; ++x) buf[r + x] = scaled(src[x], scale);
+    for (int64_t k = 1; k <= r; ++k) {
+        if (wrap) {
+            buf[r - k] = buf[r + ((w - k) % w + w) % w];
+            buf[r + w - 1 + k] = buf[r + (k - 1) % w];
+        } else {
+            buf[r - k] = 2 * buf[r] - buf[r + k];
+            buf[r + w - 1 + k] = 2 * buf[r + w - 1] - buf[r + w - 1 - k];
+        }
+    }
+}
+
+template <class H>
+void gradient_row(const H *h, int64_t hh, int64_t w, int64_t y, float scale, bool wrap, const float *d, const float *s,
+                  Window &win) {
+    const int64_t r = win.r, wide = w + 2 * r;
+    for (int64_t j = -r; j <= r; ++j) {
+        int64_t yy = y + j;
+        if (wrap)
+            fill_row(h, w, ((yy % hh) + hh) % hh, scale, r, true, win.row(j + r));
+        else if (0 <= yy && yy < hh)
+            fill_row(h, w, yy, scale, r, false, win.row(j + r));
+    }
+    if (!wrap) {  // rows outside the image by point reflection about the edge row
+        for (int64_t j = -r; j <= r; ++j) {
+            int64_t yy = y + j, e, m;
+            if (yy < 0) {
+                e = -y;
+                m = -yy - y;
+            } else if (yy >= hh) {
+                e = hh - 1 - y;
+                m = 2 * (hh - 1) - yy - y;
+            } else {
+                continue;
+            }
+            float *dst = win.row(j + r);
+            const float *er = win.row(e + r), *mr = win.row(m + r);
+            for (int64_t x = 0; x < wide; ++x) dst[x] = 2 * er[x] - mr[x];
+        }
+    }
+    float *vs = win.row(2 * r + 1), *vd = win.row(2 * r + 2);
+    std::fill(vs, vs + wide, 0.0f);
+    std::fill(vd, vd + wide, 0.0f);
+    for (int64_t j = 0; j < 2 * r + 1; ++j) {
+        const float sj = s[j], dj = d[j];
+        const float *src = win.row(j);
+        for (int64_t x = 0; x < wide; ++x) {
+            vs[x] += sj * src[x];
+            vd[x] += dj * src[x];
+        }
+    }
+    float *gx = win.gx.data(), *gy = win.gy.data();
+    std::fill(gx, gx + w, 0.0f);
+    std::fill(gy, gy + w, 0.0f);
+    for (int64_t i = 0; i < 2 * r + 1; ++i) {
+        const float di = d[i], si = s[i];
+        for (int64_t x = 0; x < w; ++x) {
+            gx[x] += di * vs[x + i];
+            gy[x] += si * vd[x + i];
+        }
+    }
+}
+
+template <class H, class T>
+void normals_typed(const H *h, int64_t hh, int64_t w, float scale, bool wrap, const float *d, const float *s,
+                   int64_t taps, double strength, int64_t flip, double min_z, double maxv, int64_t seed,
+                   int64_t blocks, T *out, int64_t out_channels) {
+    const int64_t r = taps / 2;
+    blocks = std::min(hh, blocks);
+    const float k = static_cast<float>(strength), ky = k, one = 1.0f;
+    const bool clamp = min_z > 0;
+    const float lim = clamp ? static_cast<float>(1.0 / (min_z * min_z) - 1.0) : 0.0f;
+    nb::gil_scoped_release nogil;
+    parallel_blocks(blocks, [&](int64_t b) {
+        Window win(r, w);
+        std::vector<float> vals(w * 3);
+        for (int64_t y = b * hh / blocks; y < (b + 1) * hh / blocks; ++y) {
+            gradient_row(h, hh, w, y, scale, wrap, d, s, win);
+            const float *gx = win.gx.data(), *gy = win.gy.data();
+            if (clamp) {  // limit the tilt so that n.z >= min_z
+                for (int64_t x = 0; x < w; ++x) {
+                    float nx = -k * gx[x], ny = ky * gy[x];
+                    float q = nx * nx + ny * ny;
+                    if (q > lim) {
+                        float f = std::sqrt(lim / q);
+                        nx *= f;
+                        ny *= f;
+                        q = lim;
+                    }
+                    float inv = one / std::sqrt(one + q);
+                    vals[x * 3] = nx * inv;
+                    vals[x * 3 + 1] = ny * inv;
+                    vals[x * 3 + 2] = inv;
+                }
+            } else {  // (1 + nx^2) + ny^2: the reference's order, which the bytes depend on
+                for (int64_t x = 0; x < w; ++x) {
+                    float nx = -k * gx[x], ny = ky * gy[x];
+                    float inv = one / std::sqrt(one + nx * nx + ny * ny);
+                    vals[x * 3] = nx * inv;
+                    vals[x * 3 + 1] = ny * inv;
+                    vals[x * 3 + 2] = inv;
+                }
+            }
+            store_row(vals.data(), w, 3, y, maxv, seed, flip, out + y * w * out_channels, out_channels);
+        }
+    });
+}
+
+using Taps = nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Any2 = nb::ndarray<nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Any3 = nb::ndarray<nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+
+void check_taps(Taps d, Taps s, int64_t hh, int64_t w) {
+    if (d.shape(0) != s.shape(0) || d.shape(0) % 2 != 1)
+        throw std::invalid_argument("kernel: derivative and smoothing taps must be of one odd length");
+    if (static_cast<int64_t>(d.shape(0)) > std::min(hh, w))
+        throw std::invalid_argument("height: smaller than the kernel");
+}
+
+template <class F>
+void by_height_dtype(Any2 h, F &&fn) {
+    if (h.dtype() == nb::dtype<uint8_t>()) fn(static_cast<const uint8_t *>(h.data()));
+    else if (h.dtype() == nb::dtype<uint16_t>()) fn(static_cast<const uint16_t *>(h.data()));
+    else if (h.dtype() == nb::dtype<float>()) fn(static_cast<const float *>(h.data()));
+    else if (h.dtype() == nb::dtype<double>()) fn(static_cast<const double *>(h.data()));
+    else throw std::invalid_argument("height: expected uint8, uint16, float32 or float64");
+}
+
+void normals(Any2 h, float scale, bool wrap, Taps d, Taps s, double strength, int64_t flip, double min_z,
+             double maxv, int64_t seed, int64_t blocks, Any3 out) {
+    const int64_t hh = h.shape(0), w = h.shape(1);
+    check_taps(d, s, hh, w);
+    if (out.shape(0) != h.shape(0) || out.shape(1) != h.shape(1) || (out.shape(2) != 3 && out.shape(2) != 4))
+        throw std::invalid_argument("out: expected (H, W, 3) or (H, W, 4) of the height's size");
+    if (blocks < 1) throw std::invalid_argument("blocks: expected at least 1");
+    const int64_t oc = out.shape(2);
+    by_height_dtype(h, [&](auto *hp) {
+        if (out.dtype() == nb::dtype<float>())
+            normals_typed(hp, hh, w, scale, wrap, d.data(), s.data(), d.shape(0), strength, flip, min_z, 0.0, seed,
+                          blocks, static_cast<float *>(out.data()), oc);
+        else if (out.dtype() == nb::dtype<uint8_t>())
+            normals_typed(hp, hh, w, scale, wrap, d.data(), s.data(), d.shape(0), strength, flip, min_z, maxv, seed,
+                          blocks, static_cast<uint8_t *>(out.data()), oc);
+        else if (out.dtype() == nb::dtype<uint16_t>())
+            normals_typed(hp, hh, w, scale, wrap, d.data(), s.data(), d.shape(0), strength, flip, min_z, maxv, seed,
+                          blocks, static_cast<uint16_t *>(out.data()), oc);
+        else
+            throw std::invalid_argument("out: expected float32, uint8 or uint16");
+    });
+}
+
+void gradient(nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> h, float scale, bool wrap, Taps d,
+              Taps s, float weight, int64_t blocks, nb::ndarray<float, nb::ndim<3>, nb::c_contig, nb::device::cpu> acc) {
+    const int64_t hh = h.shape(0), w = h.shape(1);
+    check_taps(d, s, hh, w);
+    if (acc.shape(0) != h.shape(0) || acc.shape(1) != h.shape(1) || acc.shape(2) != 2)
+        throw std::invalid_argument("acc: expected (H, W, 2) of the height's size");
+    if (blocks < 1) throw std::invalid_argument("blocks: expected at least 1");
+    const float *hp = h.data();
+    float *ap = acc.data();
+    const int64_t r = d.shape(0) / 2, bl = std::min(hh, blocks);
+    const float *dp = d.data(), *sp = s.data();
+    nb::gil_scoped_release nogil;
+    parallel_blocks(bl, [&](int64_t b) {
+        Window win(r, w);
+        for (int64_t y = b * hh / bl; y < (b + 1) * hh / bl; ++y) {
+            gradient_row(hp, hh, w, y, scale, wrap, dp, sp, win);
+            for (int64_t x = 0; x < w; ++x) {
+                ap[(y * w + x) * 2] += weight * win.gx[x];
+                ap[(y * w + x) * 2 + 1] += weight * win.gy[x];
+            }
+        }
+    });
+}
+
+// ------------------------------------------------------------------ BC5 (normalkit.maps._bc5's twin: tests/twins/bc5.py)
+// The search, its order and its float64 / float32 arithmetic are the twin's, step for step (see its docstring).
+namespace bc5 {
+
+constexpr int WALK = 1, JOINT_WALK = 1;
+
+inline void palette(int64_t e0, int64_t e1, int64_t *pal) {
+    pal[0] = e0;
+    pal[1] = e1;
+    if (e0 > e1) {
+        for (int i = 1; i < 7; ++i) pal[i + 1] = ((7 - i) * e0 + i * e1) / 7;  // non-negative: / is floor
+    } else {
+        for (int i = 1; i < 5; ++i) pal[i + 1] = ((5 - i) * e0 + i * e1) / 5;
+        pal[6] = 0;
+        pal[7] = 255;
+    }
+}
+
+inline double cost(double d, double other, double power) {
+    if (power == 2.0) return d * d;
+    double s = d * d + other;
+    return std::sqrt(s) * std::sqrt(std::sqrt(s));
+}
+
+inline int64_t clamp_round(double v, int64_t lo, int64_t hi) {
+    return std::min<int64_t>(hi, std::max<int64_t>(lo, static_cast<int64_t>(std::floor(v + 0.5))));
+}
+
+inline double fit(const double *t, const double *other, int64_t e0, int64_t e1, double power, int64_t *pal,
+                  int64_t *idx) {
+    palette(e0, e1, pal);
+    double total = 0.0;
+    const bool ramp = e0 > e1;
+    const double step = ramp ? 7.0 / static_cast<double>(e0 - e1) : 0.0;
+    for (int k = 0; k < 16; ++k) {
+        int64_t first = 0, last = 7;
+        if (ramp) {
+            int64_t j = std::min<int64_t>(7, std::max<int64_t>(0, static_cast<int64_t>(
+                                                                    std::floor((e0 - t[k]) * step + 0.5))));
+            first = std::max<int64_t>(0, j - 1);
+            last = std::min<int64_t>(7, j + 1);
+        }
+        double best = 1e300;
+        int64_t bi = 0;
+        for (int64_t jj = first; jj <= last; ++jj) {
+            int64_t i = ramp ? (jj == 0 ? 0 : (jj == 7 ? 1 : jj + 1)) : jj;
+            double d = std::abs(static_cast<double>(pal[i]) - t[k]);
+            if (d < best) {
+                best = d;
+                bi = i;
+            }
+        }
+        total += cost(best, other[k], power);
+        idx[k] = bi;
+    }
+    return total;
+}
+
+inline bool refit(const double *t, const int64_t *idx, int64_t &r0, int64_t &r1) {
+    double a00 = 0.0, a01 = 0.0, a11 = 0.0, b0 = 0.0, b1 = 0.0;
+    for (int k = 0; k < 16; ++k) {
+        int64_t i = idx[k];
+        double w = i == 0 ? 1.0 : (i == 1 ? 0.0 : static_cast<double>(8 - i) / 7.0);
+        a00 += w * w;
+        a01 += w * (1 - w);
+        a11 += (1 - w) * (1 - w);
+        b0 += w * t[k];
+        b1 += (1 - w) * t[k];
+    }
+    double det = a00 * a11 - a01 * a01;
+    if (std::abs(det) < 1e-9) {
+        r0 = r1 = -1;
+        return false;
+    }
+    double e0 = (b0 * a11 - b1 * a01) / det;
+    double e1 = (b1 * a00 - b0 * a01) / det;
+    r0 = clamp_round(e0, 0, 255);
+    r1 = clamp_round(e1, 0, 255);
+    return true;
+}
+
+struct Best {
+    double cost;
+    int64_t e0, e1;
+};
+
+inline void try_pair(const double *t, const double *other, double power, int64_t n0, int64_t n1, Best &b,
+                     int64_t *pal, int64_t *idx, int64_t *best_idx) {
+    if (n0 <= n1 || n0 > 255 || n1 < 0) return;
+    double c = fit(t, other, n0, n1, power, pal, idx);
+    if (c >= b.cost) return;
+    std::copy(idx, idx + 16, best_idx);
+    b = {c, n0, n1};
+}
+
+inline void walk(const double *t, const double *other, double power, Best &b, int64_t *pal, int64_t *idx,
+                 int64_t *best_idx, int steps) {
+    for (int s = 0; s < steps; ++s) {
+        int64_t c0 = b.e0, c1 = b.e1;
+        for (int d0 = -1; d0 < 2; ++d0)
+            for (int d1 = -1; d1 < 2; ++d1)
+                if (d0 != 0 || d1 != 0) try_pair(t, other, power, c0 + d0, c1 + d1, b, pal, idx, best_idx);
+        if (b.e0 == c0 && b.e1 == c1) break;
+    }
+}
+
+inline Best channel(const double *t, const double *other, double power, int quality, int64_t *pal, int64_t *idx,
+                    int64_t *best_idx) {
+    double lo = 255.0, hi = 0.0;
+    for (int k = 0; k < 16; ++k) {
+        lo = std::min(lo, t[k]);
+        hi = std::max(hi, t[k]);
+    }
+    int64_t e1 = clamp_round(lo, 0, 255), e0 = clamp_round(hi, 0, 255);
+    if (e0 <= e1) {
+        for (int k = 0; k < 16; ++k) best_idx[k] = 0;
+        return {fit(t, other, e1, e1, power, pal, best_idx), e1, e1};
+    }
+    Best b{fit(t, other, e0, e1, power, pal, best_idx), e0, e1};
+    int rounds = quality == 0 ? 1 : 8;
+    for (int r = 0; r < rounds; ++r) {
+        int64_t r0, r1;
+        refit(t, best_idx, r0, r1);
+        if (r0 <= r1 || (r0 == b.e0 && r1 == b.e1)) break;
+        double c = fit(t, other, r0, r1, power, pal, idx);
+        if (c >= b.cost) break;
+        b = {c, r0, r1};
+        std::copy(idx, idx + 16, best_idx);
+    }
+    if (quality == 0 || (quality == 1 && hi - lo <= 7.0)) return b;
+    if (quality == 1) {
+        double span = hi - lo;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                if (i != 0 || j != 0)
+                    try_pair(t, other, power, static_cast<int64_t>(std::floor(hi - i * span / 12 + 0.5)),
+                             static_cast<int64_t>(std::floor(lo + j * span / 12 + 0.5)), b, pal, idx, best_idx);
+        int64_t r0, r1;
+        refit(t, best_idx, r0, r1);
+        if (r0 != b.e0 || r1 != b.e1) try_pair(t, other, power, r0, r1, b, pal, idx, best_idx);
+        walk(t, other, power, b, pal, idx, best_idx, WALK);
+        return b;
+    }
+    int64_t reach = 2 + static_cast<int64_t>((hi - lo) / 8);
+    for (int64_t n0 = std::max<int64_t>(1, e0 - reach); n0 <= std::min<int64_t>(255, e0 + 2); ++n0)
+        for (int64_t n1 = std::max<int64_t>(0, e1 - 2); n1 <= std::min<int64_t>(254, e1 + reach); ++n1)
+            try_pair(t, other, power, n0, n1, b, pal, idx, best_idx);
+    return b;
+}
+
+inline void store(uint8_t *out, int64_t e0, int64_t e1, const int64_t *idx) {
+    out[0] = static_cast<uint8_t>(e0);
+    out[1] = static_cast<uint8_t>(e1);
+    int64_t bits = 0;
+    for (int k = 0; k < 16; ++k) bits |= idx[k] << (3 * k);
+    for (int j = 0; j < 6; ++j) out[2 + j] = static_cast<uint8_t>((bits >> (8 * j)) & 0xFF);
+}
+
+inline double target(const float *n, int64_t hh, int64_t w, int64_t y, int64_t x, int c, bool flip) {
+    double v = (static_cast<double>(n[(std::min(y, hh - 1) * w + std::min(x, w - 1)) * 3 + c]) + 1.0) * 127.5;
+    v = std::min(255.0, std::max(0.0, v));
+    return flip ? 255.0 - v : v;
+}
+
+inline float angle(const float *texel, int64_t gx, int64_t gy) {
+    const float two = static_cast<float>(2.0 / 255.0), one = 1.0f;
+    float x = static_cast<float>(gx) * two - one;
+    float y = static_cast<float>(gy) * two - one;
+    float z = std::sqrt(std::max(0.0f, one - x * x - y * y));
+    float length = std::sqrt(x * x + y * y + z * z);
+    if (length > 1e-12f) {
+        x /= length;
+        y /= length;
+        z /= length;
+    } else {
+        x = 0.0f;
+        y = 0.0f;
+        z = one;
+    }
+    float d0 = texel[0] - x, d1 = texel[1] - y, d2 = texel[2] - z;
+    float half = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2) * 0.5f;
+    float a = 2.0f * std::asin(std::min(half, one));
+    return static_cast<float>(a * static_cast<float>(180.0 / 3.14159265358979323846));
+}
+
+}  // namespace bc5
+
+void encode_bc5(F32Map n, bool flip, int quality, nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> out,
+                nb::ndarray<float, nb::ndim<2>, nb::c_contig, nb::device::cpu> angles) {
+    const int64_t hh = n.shape(0), w = n.shape(1);
+    if (n.shape(2) != 3 || hh == 0 || w == 0) throw std::invalid_argument("bc5: expected (H, W, 3) float32 vectors");
+    const int64_t bh = (hh + 3) / 4, bw = (w + 3) / 4;
+    if (static_cast<int64_t>(out.shape(0)) != bh * bw * 16) throw std::invalid_argument("bc5: out holds 16 bytes a block");
+    const bool measure = angles.shape(0) > 0;
+    if (measure && (static_cast<int64_t>(angles.shape(0)) != hh || static_cast<int64_t>(angles.shape(1)) != w))
+        throw std::invalid_argument("bc5: angles must be (H, W) or (0, 0)");
+    if (quality < 0 || quality > 2) throw std::invalid_argument("bc5: quality is 0, 1 or 2");
+    const float *np_ = n.data();
+    uint8_t *op = out.data();
+    float *ap = angles.data();
+    nb::gil_scoped_release nogil;
+    parallel_blocks(bh, [&](int64_t by) {
+        int64_t pal[8], px[8], py[8], idx[16], ix[16], iy[16];
+        double vx[16], vy[16], ox[16], oy[16];
+        for (int64_t bx = 0; bx < bw; ++bx) {
+            for (int k = 0; k < 16; ++k) {
+                vx[k] = bc5::target(np_, hh, w, 4 * by + k / 4, 4 * bx + k % 4, 0, false);
+                vy[k] = bc5::target(np_, hh, w, 4 * by + k / 4, 4 * bx + k % 4, 1, flip);
+                ox[k] = 0.0;
+                oy[k] = 0.0;
+            }
+            bc5::Best x = bc5::channel(vx, ox, 2.0, quality, pal, idx, ix);
+            bc5::Best y = bc5::channel(vy, oy, 2.0, quality, pal, idx, iy);
+            if (quality > 0 && x.e0 - x.e1 > 7 && y.e0 - y.e1 > 7) {
+                bc5::palette(y.e0, y.e1, pal);
+                for (int k = 0; k < 16; ++k) {
+                    double d = static_cast<double>(pal[iy[k]]) - vy[k];
+                    oy[k] = d * d;
+                }
+                x.cost = bc5::fit(vx, oy, x.e0, x.e1, 1.5, pal, ix);
+                bc5::walk(vx, oy, 1.5, x, pal, idx, ix, quality == 1 ? bc5::JOINT_WALK : 8);
+                bc5::palette(x.e0, x.e1, pal);
+                for (int k = 0; k < 16; ++k) {
+                    double d = static_cast<double>(pal[ix[k]]) - vx[k];
+                    ox[k] = d * d;
+                }
+                y.cost = bc5::fit(vy, ox, y.e0, y.e1, 1.5, pal, iy);
+                bc5::walk(vy, ox, 1.5, y, pal, idx, iy, quality == 1 ? bc5::JOINT_WALK : 8);
+            }
+            uint8_t *o = op + (by * bw + bx) * 16;
+            bc5::store(o, x.e0, x.e1, ix);
+            bc5::store(o + 8, y.e0, y.e1, iy);
+            if (measure) {
+                bc5::palette(x.e0, x.e1, px);
+                bc5::palette(y.e0, y.e1, py);
+                for (int k = 0; k < 16; ++k) {
+                    int64_t yy = 4 * by + k / 4, xx = 4 * bx + k % 4;
+                    if (yy < hh && xx < w) {
+                        int64_t gy = py[iy[k]];
+                        ap[yy * w + xx] = bc5::angle(np_ + (yy * w + xx) * 3, px[ix[k]], flip ? 255 - gy : gy);
+                    }
+                }
+            }
+        }
+    });
+}
+
+// ------------------------------------------------------------------ radix select (normalkit.maps._select's twin)
+void bits_histogram(nb::ndarray<const uint32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> bits, int64_t high,
+                    nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> counts) {
+    if (counts.shape(0) < 65536) throw std::invalid_argument("counts: expected 65536 bins");
+    const uint32_t *b = bits.data();
+    int64_t *c = counts.data();
+    const size_t n = bits.shape(0);
+    nb::gil_scoped_release nogil;
+    for (size_t i = 0; i < n; ++i) {
+        uint32_t u = b[i];
+        uint32_t key = (u >> 31) ? ~u : (u | 0x80000000u);
+        int64_t top = key >> 16;
+        if (high < 0)
+            c[top] += 1;
+        else if (top == high)
+            c[key & 0xFFFFu] += 1;
+    }
+}
+
+// ------------------------------------------------------------------ the frame as written (normalkit.render.draw)
+// premultiplied RGBA -> straight alpha (no background) or composited over a colour: the twin is
+// tests/twins/draw.py (the NumPy expression this replaces), float32 arithmetic in its order.
+template <class T>
+void over_typed(const T *src, int64_t pixels, const float *bg, T *dst) {
+    const bool integer = std::is_same_v<T, uint8_t>;
+    const float top = integer ? 255.0f : 1.0f;
+    auto finish = [&](float v) -> T {
+        if constexpr (std::is_same_v<T, uint8_t>) {
+            float r = std::floor(v + 0.5f);
+            return static_cast<T>(std::min(255.0f, std::max(0.0f, r)));
+        } else {
+            return v;
+        }
+    };
+    parallel_blocks((pixels + 65535) / 65536, [&](int64_t b) {
+        const int64_t end = std::min(pixels, (b + 1) * 65536);
+        for (int64_t i = b * 65536; i < end; ++i) {
+            const T *p = src + i * 4;
+            T *q = dst + i * 4;
+            const float alpha = static_cast<float>(p[3]);
+            if (bg == nullptr) {
+                if constexpr (std::is_same_v<T, uint8_t>) {  // exact shortcuts: v * 255 / 255 is v, and 0 is 0
+                    if (p[3] == 255 || p[3] == 0) {
+                        const bool on = p[3] == 255;
+                        q[0] = on ? p[0] : 0;
+                        q[1] = on ? p[1] : 0;
+                        q[2] = on ? p[2] : 0;
+                        q[3] = p[3];
+                        continue;
+                    }
+                }
+                for (int c = 0; c < 3; ++c) {
+                    float v = static_cast<float>(p[c]);
+                    q[c] = finish(alpha > 0 ? v * top / std::max(alpha, 1e-30f) : 0.0f);
+                }
+                q[3] = finish(alpha);
+            } else {
+                const float keep = 1.0f - alpha / top;
+                for (int c = 0; c < 3; ++c) q[c] = finish(static_cast<float>(p[c]) + bg[c] * top * keep);
+                q[3] = finish(top);
+            }
+        }
+    });
+}
+
+void over_background(nb::ndarray<nb::ndim<3>, nb::c_contig, nb::device::cpu> frame,
+                     nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu> background,
+                     nb::ndarray<nb::ndim<3>, nb::c_contig, nb::device::cpu> out) {
+    if (frame.shape(2) != 4 || out.shape(0) != frame.shape(0) || out.shape(1) != frame.shape(1) || out.shape(2) != 4 ||
+        out.dtype() != frame.dtype())
+        throw std::invalid_argument("frame: expected (H, W, 4) and an out of its shape and type");
+    if (background.shape(0) != 0 && background.shape(0) != 3)
+        throw std::invalid_argument("background: expected 3 values, or none");
+    const int64_t pixels = static_cast<int64_t>(frame.shape(0) * frame.shape(1));
+    const float *bg = background.shape(0) ? background.data() : nullptr;
+    nb::gil_scoped_release nogil;
+    if (frame.dtype() == nb::dtype<uint8_t>())
+        over_typed(static_cast<const uint8_t *>(frame.data()), pixels, bg, static_cast<uint8_t *>(out.data()));
+    else if (frame.dtype() == nb::dtype<float>())
+        over_typed(static_cast<const float *>(frame.data()), pixels, bg, static_cast<float *>(out.data()));
+    else
+        throw std::invalid_argument("frame: expected uint8 or float32");
+}
+
+// ------------------------------------------------------------------ tangents: welding and Lengyel's method
+// (normalkit.tangents.weld and .lengyel; their twins are tests/twins/weld.py and tests/twins/lengyel.py)
+int64_t weld(nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> rows,
+             nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> ids,
+             nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> first) {
+    const int64_t n = rows.shape(0), k = rows.shape(1);
+    if (static_cast<int64_t>(ids.shape(0)) != n || static_cast<int64_t>(first.shape(0)) != n)
+        throw std::invalid_argument("weld: ids and first need one entry per row");
+    const float *r = rows.data();
+    int64_t *id = ids.data(), *fi = first.data();
+    nb::gil_scoped_release nogil;
+    int64_t size = 1;
+    while (size < 2 * n + 2) size *= 2;
+    std::vector<int64_t> table(size, -1);
+    const uint64_t mask = static_cast<uint64_t>(size - 1);
+    int64_t count = 0;
+    for (int64_t i = 0; i < n; ++i) {  // rows with -0.0 made +0.0 by the caller: equal floats, equal bits
+        uint64_t h = 1469598103934665603ull;
+        for (int64_t j = 0; j < k; ++j) {
+            uint32_t bits;
+            std::memcpy(&bits, r + i * k + j, 4);
+            h = (h ^ bits) * 1099511628211ull;
+        }
+        h ^= h >> 29;
+        uint64_t slot = h & mask;
+        for (;;) {
+            int64_t e = table[slot];
+            if (e < 0) {
+                table[slot] = i;
+                id[i] = count;
+                fi[count] = i;
+                ++count;
+                break;
+            }
+            bool same = true;
+            for (int64_t j = 0; j < k; ++j)
+                if (r[e * k + j] != r[i * k + j]) {
+                    same = false;
+                    break;
+                }
+            if (same) {
+                id[i] = id[e];
+                break;
+            }
+            slot = (slot + 1) & mask;
+        }
+    }
+    return count;
+}
+
+void lengyel(nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> p,
+             nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> nrm,
+             nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> uv,
+             nb::ndarray<const int64_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> faces,
+             nb::ndarray<float, nb::ndim<2>, nb::c_contig, nb::device::cpu> out) {
+    const int64_t nv = p.shape(0), nf = faces.shape(0);
+    if (p.shape(1) != 3 || nrm.shape(0) != p.shape(0) || nrm.shape(1) != 3 || uv.shape(0) != p.shape(0) ||
+        uv.shape(1) < 2 || faces.shape(1) != 3 || out.shape(0) != p.shape(0) || out.shape(1) != 4)
+        throw std::invalid_argument("lengyel: positions, normals, uvs (n, 3/3/2), faces (m, 3), out (n, 4)");
+    const float *P = p.data(), *N = nrm.data(), *U = uv.data();
+    const int64_t *F = faces.data();
+    const int64_t us = uv.shape(1);
+    for (int64_t i = 0; i < nf * 3; ++i)
+        if (F[i] < 0 || F[i] >= nv) throw std::invalid_argument("faces: an index outside the vertices");
+    float *O = out.data();
+    nb::gil_scoped_release nogil;
+    std::vector<double> tacc(nv * 3, 0.0), bacc(nv * 3, 0.0);
+    for (int64_t f = 0; f < nf; ++f) {
+        const int64_t i0 = F[f * 3], i1 = F[f * 3 + 1], i2 = F[f * 3 + 2];
+        double x1 = static_cast<double>(U[i1 * us]) - U[i0 * us];
+        double x2 = static_cast<double>(U[i2 * us]) - U[i0 * us];
+        double y1 = -(static_cast<double>(U[i1 * us + 1]) - U[i0 * us + 1]);
+        double y2 = -(static_cast<double>(U[i2 * us + 1]) - U[i0 * us + 1]);
+        double det = x1 * y2 - x2 * y1;
+        if (std::abs(det) < 1e-20) continue;
+        double r = 1.0 / det;
+        for (int k = 0; k < 3; ++k) {
+            double e1 = static_cast<double>(P[i1 * 3 + k]) - P[i0 * 3 + k];
+            double e2 = static_cast<double>(P[i2 * 3 + k]) - P[i0 * 3 + k];
+            double t = (e1 * y2 - e2 * y1) * r;
+            double b = (e2 * x1 - e1 * x2) * r;
+            tacc[i0 * 3 + k] += t;
+            tacc[i1 * 3 + k] += t;
+            tacc[i2 * 3 + k] += t;
+            bacc[i0 * 3 + k] += b;
+            bacc[i1 * 3 + k] += b;
+            bacc[i2 * 3 + k] += b;
+        }
+    }
+    for (int64_t v = 0; v < nv; ++v) {
+        double nx = N[v * 3], ny = N[v * 3 + 1], nz = N[v * 3 + 2];
+        double tx = tacc[v * 3], ty = tacc[v * 3 + 1], tz = tacc[v * 3 + 2];
+        double d = tx * nx + ty * ny + tz * nz;
+        double ox = tx - d * nx, oy = ty - d * ny, oz = tz - d * nz;
+        double length = std::sqrt(ox * ox + oy * oy + oz * oz);
+        if (length < 1e-20) {
+            double ax = std::abs(nx) < 0.9 ? 1.0 : 0.0, ay = std::abs(nx) < 0.9 ? 0.0 : 1.0, az = 0.0;
+            d = ax * nx + ay * ny + az * nz;
+            ox = ax - d * nx;
+            oy = ay - d * ny;
+            oz = az - d * nz;
+            length = std::sqrt(ox * ox + oy * oy + oz * oz);
+        }
+        O[v * 4] = static_cast<float>(ox / length);
+        O[v * 4 + 1] = static_cast<float>(oy / length);
+        O[v * 4 + 2] = static_cast<float>(oz / length);
+        double bx = bacc[v * 3], by = bacc[v * 3 + 1], bz = bacc[v * 3 + 2];
+        double cx = ty * bz - tz * by, cy = tz * bx - tx * bz, cz = tx * by - ty * bx;
+        O[v * 4 + 3] = cx * nx + cy * ny + cz * nz < 0 ? -1.0f : 1.0f;
+    }
+}
+
+// ------------------------------------------------------------------ generate's ambient occlusion (generate/surface.py)
+inline int64_t pymod(int64_t a, int64_t m) { return ((a % m) + m) % m; }
+
+inline double sample(const double *h, int64_t hh, int64_t w, double x, double y, bool wrap) {
+    double fx0 = std::floor(x), fy0 = std::floor(y);
+    int64_t x0 = static_cast<int64_t>(fx0), y0 = static_cast<int64_t>(fy0);
+    double fx = x - fx0, fy = y - fy0;
+    int64_t xa, xb, ya, yb;
+    if (wrap) {
+        xa = pymod(x0, w);
+        xb = pymod(x0 + 1, w);
+        ya = pymod(y0, hh);
+        yb = pymod(y0 + 1, hh);
+    } else {
+        xa = std::min(std::max<int64_t>(x0, 0), w - 1);
+        xb = std::min(std::max<int64_t>(x0 + 1, 0), w - 1);
+        ya = std::min(std::max<int64_t>(y0, 0), hh - 1);
+        yb = std::min(std::max<int64_t>(y0 + 1, 0), hh - 1);
+    }
+    double top = h[ya * w + xa] * (1.0 - fx) + h[ya * w + xb] * fx;
+    double bottom = h[yb * w + xa] * (1.0 - fx) + h[yb * w + xb] * fx;
+    return top * (1.0 - fy) + bottom * fy;
+}
+
+void ambient_occlusion(nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu> height,
+                       nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu> cos_d,
+                       nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu> sin_d, int64_t radius,
+                       bool wrap, nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> out) {
+    const int64_t hh = height.shape(0), w = height.shape(1), n = cos_d.shape(0);
+    if (sin_d.shape(0) != cos_d.shape(0) || out.shape(0) != height.shape(0) || out.shape(1) != height.shape(1) ||
+        n < 1 || radius < 1 || hh < 1 || w < 1)
+        throw std::invalid_argument("ambient_occlusion: height (H, W), directions (n,) twice, radius >= 1, out (H, W)");
+    const double *h = height.data(), *c = cos_d.data(), *s = sin_d.data();
+    double *o = out.data();
+    nb::gil_scoped_release nogil;
+    parallel_blocks(hh, [&](int64_t y) {
+        for (int64_t x = 0; x < w; ++x) {
+            const double here = h[y * w + x];
+            double total = 0.0;
+            for (int64_t k = 0; k < n; ++k) {
+                double m = 0.0;
+                for (int64_t st = 1; st <= radius; ++st) {
+                    double rise = (sample(h, hh, w, x + st * c[k], y + st * s[k], wrap) - here) / st;
+                    if (rise > m) m = rise;
+                }
+                total += 1.0 / (1.0 + m * m);
+            }
+            o[y * w + x] = total / n;
+        }
+    });
+}
+
+}  // namespace
+
+NB_MODULE(_native, m) {
+    using nb::arg;
+    m.doc() = "normalkit's compiled kernels (native/kernels.cpp; regenerate this stub: python -m nanobind.stubgen "
+              "-m normalkit._native -o src/normalkit/_native.pyi)";
+    m.def("normals", &normals, arg("height"), arg("scale"), arg("wrap"), arg("derivative"), arg("smoothing"),
+          arg("strength"), arg("flip"), arg("min_z"), arg("maxv"), arg("seed"), arg("blocks"), arg("out"),
+          "Normals from height into out (float32, or quantised uint8/uint16)");
+    m.def("gradient", &gradient, arg("height"), arg("scale"), arg("wrap"), arg("derivative"), arg("smoothing"),
+          arg("weight"), arg("blocks"), arg("acc"), "acc[..., 0] += weight * dh/dx, acc[..., 1] += weight * dh/drow");
+    m.def("encode", &encode, arg("vectors"), arg("maxv"), arg("seed"), arg("flip"), arg("out"),
+          "Quantise (H, W, C) float32 vectors into uint8/uint16 out");
+    m.def("renormalize", &renormalize, arg("vectors"), arg("out"),
+          "out = n / |n| per vector, (0, 0, 1) for zero vectors");
+    m.def("encode_bc5", &encode_bc5, arg("vectors"), arg("flip"), arg("quality"), arg("out"), arg("angles"),
+          "BC5 blocks of (H, W, 3) vectors into out; angles (H, W) or (0, 0)");
+    m.def("bits_histogram", &bits_histogram, arg("bits"), arg("high"), arg("counts"),
+          "Counts of float32 bit patterns in IEEE order (the radix select)");
+    m.def("over_background", &over_background, arg("frame"), arg("background"), arg("out"),
+          "Premultiplied RGBA to straight alpha, or over a background colour");
+    m.def("weld", &weld, arg("rows"), arg("ids"), arg("first"),
+          "Unique rows of (n, k) float32 (-0.0 made +0.0): ids by first appearance, the first row of each; the count");
+    m.def("lengyel", &lengyel, arg("positions"), arg("normals"), arg("uvs"), arg("faces"), arg("out"),
+          "Lengyel's per-vertex tangents (n, 4) of an indexed triangle mesh");
+    m.def("ambient_occlusion", &ambient_occlusion, arg("height"), arg("cos_d"), arg("sin_d"), arg("radius"),
+          arg("wrap"), arg("out"), "Horizon-based AO of a height field (float64), per texel");
+    m.def("threads", &thread_count, "Threads a kernel uses (set_threads, else NORMALKIT_THREADS, else the CPU count)");
+    m.def("set_threads", [](int n) { chosen_threads = n > 0 ? n : 0; }, arg("n"),
+          "Threads the kernels called from this thread use from now on (0: NORMALKIT_THREADS or the CPU count)");
+}
