@@ -53,6 +53,9 @@ class Spec:
     #: for text: a function that checks a value (and may raise NormalkitError naming the option); its return
     #: value is not kept, so the option stays text (a size "960x540", a light "dir:0,1,0")
     validate: Any = None
+    #: the stage of its operation that reads it, where a front end caches a stage's result ("height": generate's
+    #: height from the image, which the studio keeps while the sliders after it move; its cache key)
+    stage: str | None = None
 
 
 def option(default: Any, help: str, **spec: Any) -> Any:  # noqa: A002 - the word every option declaration uses
@@ -326,6 +329,10 @@ class Options:
             if o.kind == "texts" and values.get(o.name) is None:
                 values[o.name] = o.default
         return cls(**values)
+
+    def stage_values(self, stage: str) -> tuple:
+        """The values of the options that ``stage`` reads (declared with ``stage=``): a cache key for its result."""
+        return tuple((o.name, getattr(self, o.name)) for o in declarations(type(self)) if o.spec.stage == stage)
 
     def changed(self) -> dict[str, Any]:
         """The options that differ from their defaults, as JSON values (a batch job's options)."""

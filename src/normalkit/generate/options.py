@@ -46,12 +46,14 @@ class GenerateOptions(Options):
     strength: float = option(8.0, "k: n ~ (-k dh/dx, -k dh/dy, 1), derivatives per texel (negative: as --invert)",
                              control={"widget": _SLIDER, "min": 0, "max": 64, "step": 0.1, "label": "Strength"})
     blur: float = option(0.0, "Gaussian pre-blur sigma (at most the image's size)", lo=0, unit="texels",
-                         metavar="SIGMA", control={"widget": _SLIDER, "max": 16, "step": 0.1, "label": "Blur"})
+                         metavar="SIGMA", stage="height",
+                         control={"widget": _SLIDER, "max": 16, "step": 0.1, "label": "Blur"})
     min_z: float = option(0.0, "limit slopes so that n.z >= Z", lo=0, hi=1, hi_open=True, metavar="Z",
                           control={"widget": _SLIDER, "max": 0.99, "step": 0.01, "label": "Min z"})
     kernel: str = option("sobel", "derivative kernel; all have unit gain on a ramp, so they differ in noise, not look",
                          choices=KERNEL_NAMES, control={"label": "Kernel"})
-    source: str = option("luminance", "how colour becomes height", choices=SOURCES, control={"label": "Height from"})
+    source: str = option("luminance", "how colour becomes height", choices=SOURCES, stage="height",
+                         control={"label": "Height from"})
     detail: str | None = option(None, "detail preset: weights of bands blurred with sigma 0, 1, 2, 4, ...",
                                 choices=tuple(DETAIL_PRESETS), exclusive="detail", control={"label": "Detail"})
     scales: tuple[float, ...] | None = option(None, "weights of detail bands (sigma 0, 1, 2, 4, ...)",
@@ -59,14 +61,14 @@ class GenerateOptions(Options):
                                               control={"label": "Or band weights (sigma 0, 1, 2, 4 ...)",
                                                        "placeholder": "e.g. 1,0.5,0.25"})
     edges: str = option("wrap", "wrap: tileable (seamless output); clamp: one-sided differences at the border",
-                        choices=EDGES, control={"label": "Edges"})
+                        choices=EDGES, stage="height", control={"label": "Edges"})
     y: str = option("opengl", "green convention written (directx: green down)", choices=GREEN,
                     control={"label": "Green"})
-    invert: bool = option(False, "dark is high", control={"label": "Invert (dark is high)"})
+    invert: bool = option(False, "dark is high", stage="height", control={"label": "Invert (dark is high)"})
     seamless: bool = option(False, "make an image that does not tile tile: blend its height with half-shifted copies",
-                            control={"label": "Make seamless (for photos that do not tile)"})
+                            stage="height", control={"label": "Make seamless (for photos that do not tile)"})
     dequantize: bool = option(False, "smooth away 8-bit terraces in the height",
-                              control={"label": "Dequantise 8-bit terraces"})
+                              stage="height", control={"label": "Dequantise 8-bit terraces"})
     dither: bool = option(False, "dither 8-bit output (grain instead of banding)",
                           control={"label": "Dither 8-bit output"})
     bits: int = option(8, "integer output depth", choices=(8, 16), control={"label": "Bits", "panel": "download"})

@@ -180,7 +180,7 @@ def normals(entry: Entry, options: GenerateOptions = DEFAULTS, *, max_size: int 
         step = int(np.ceil(max(pixels.shape[:2]) / max_size))
         options = options.replace(strength=options.strength / step, blur=options.blur / step)
     o = options
-    key = (entry.id, step, o.source, o.invert, o.blur, o.dequantize, o.edges)
+    key = (entry.id, step, *o.stage_values("height"))  # the options declared as read by the height stage
     height = entry.heights.get(key)
     if height is None:  # a slider that moves strength or the kernel reuses the height
         if step > 1:
