@@ -852,6 +852,631 @@ void ambient_occlusion(nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::
     });
 }
 
+// ------------------------------------------------------------------ the baker (normalkit.bake; twins: tests/twins/bake_*.py)
+// Single-threaded calls that hold no GIL: the bake runs two chunks on two Python threads (bake/core.py).
+template <class T, int D>
+using Arr = nb::ndarray<T, nb::ndim<D>, nb::c_contig, nb::device::cpu>;
+
+void check_rows(size_t a, size_t b, const char *what) {
+    if (a != b) throw std::invalid_argument(std::string(what) + ": arrays of different lengths");
+}
+
+void check_index(const int32_t *faces, size_t m, size_t nv, const char *what) {
+    for (size_t i = 0; i < m * 3; ++i)
+        if (faces[i] < 0 || static_cast<size_t>(faces[i]) >= nv)
+            throw std::invalid_argument(std::string(what) + ": a face index outside the vertices");
+}
+
+void check_tri(const int64_t *tri, size_t n, size_t nf, bool allow_miss, const char *what) {
+    for (size_t i = 0; i < n; ++i)
+        if ((tri[i] < 0 && !(allow_miss && tri[i] < 0)) || tri[i] >= static_cast<int64_t>(nf))
+            throw std::invalid_argument(std::string(what) + ": a triangle index outside the mesh");
+}
+
+void bake_surface(Arr<const float, 2> pos, Arr<const float, 2> nrm, Arr<const float, 2> tan, Arr<const int32_t, 2> faces,
+                  Arr<const float, 2> cage, Arr<const int64_t, 1> tri, Arr<const double, 2> bary, double extrusion,
+                  double max_distance, Arr<double, 2> p, Arr<double, 2> vn, Arr<double, 2> vt, Arr<double, 1> w,
+                  Arr<float, 2> origin, Arr<float, 2> direction, Arr<float, 1> length) {
+    const size_t n = tri.shape(0), nv = pos.shape(0);
+    if (pos.shape(1) != 3 || nrm.shape(0) != nv || nrm.shape(1) != 3 || tan.shape(0) != nv || tan.shape(1) != 4 ||
+        faces.shape(1) != 3 || (cage.shape(0) != 0 && (cage.shape(0) != nv || cage.shape(1) != 3)) ||
+        bary.shape(0) != n || bary.shape(1) != 3)
+        throw std::invalid_argument("surface: positions, normals (n, 3), tangents (n, 4), faces (m, 3), cage, bary");
+    for (auto sz : {p.shape(0), vn.shape(0), vt.shape(0), w.shape(0), origin.shape(0), direction.shape(0), length.shape(0)})
+        check_rows(sz, n, "surface");
+    check_index(faces.data(), faces.shape(0), nv, "faces");
+    check_tri(tri.data(), n, faces.shape(0), false, "tri");
+    const float *P = pos.data(), *N = nrm.data(), *T = tan.data(), *C = cage.data();
+    const int32_t *F = faces.data();
+    const int64_t *tr = tri.data();
+    const double *B = bary.data();
+    double *po = p.data(), *vno = vn.data(), *vto = vt.data(), *wo = w.data();
+    float *oo = origin.data(), *dr = direction.data(), *lo = length.data();
+    const bool use_cage = cage.shape(0) > 0;
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        const int64_t f = tr[q];
+        double ww = 0.0, cx = 0.0, cy = 0.0, cz = 0.0;
+        for (int k = 0; k < 3; ++k) po[q * 3 + k] = vno[q * 3 + k] = vto[q * 3 + k] = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            const int64_t v = F[f * 3 + c];
+            const double b = B[q * 3 + c];
+            for (int k = 0; k < 3; ++k) {
+                po[q * 3 + k] += b * P[v * 3 + k];
+                vno[q * 3 + k] += b * N[v * 3 + k];
+                vto[q * 3 + k] += b * T[v * 4 + k];
+            }
+            ww += b * T[v * 4 + 3];
+            if (use_cage) {
+                cx += b * C[v * 3];
+                cy += b * C[v * 3 + 1];
+                cz += b * C[v * 3 + 2];
+            }
+        }
+        wo[q] = ww;
+        if (use_cage) {
+            double dx = po[q * 3] - cx, dy = po[q * 3 + 1] - cy, dz = po[q * 3 + 2] - cz;
+            double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+            double inv = 1.0 / std::max(d, 1e-30);
+            oo[q * 3] = static_cast<float>(cx);
+            oo[q * 3 + 1] = static_cast<float>(cy);
+            oo[q * 3 + 2] = static_cast<float>(cz);
+            dr[q * 3] = static_cast<float>(dx * inv);
+            dr[q * 3 + 1] = static_cast<float>(dy * inv);
+            dr[q * 3 + 2] = static_cast<float>(dz * inv);
+            lo[q] = static_cast<float>(d + max_distance);
+        } else {
+            const double *vq = vno + q * 3;
+            double ln = std::sqrt(vq[0] * vq[0] + vq[1] * vq[1] + vq[2] * vq[2]);
+            double inv = 1.0 / std::max(ln, 1e-30);
+            for (int k = 0; k < 3; ++k) {
+                oo[q * 3 + k] = static_cast<float>(po[q * 3 + k] + extrusion * vq[k] * inv);
+                dr[q * 3 + k] = static_cast<float>(-vq[k] * inv);
+            }
+            lo[q] = static_cast<float>(extrusion + max_distance);
+        }
+    }
+}
+
+void bake_normal_at(Arr<const float, 2> normals, Arr<const int32_t, 2> faces, Arr<const int64_t, 1> tri,
+                    Arr<const double, 1> u, Arr<const double, 1> v, Arr<double, 2> out) {
+    const size_t n = tri.shape(0);
+    check_rows(u.shape(0), n, "normal_at");
+    check_rows(v.shape(0), n, "normal_at");
+    check_rows(out.shape(0), n, "normal_at");
+    if (normals.shape(1) != 3 || faces.shape(1) != 3 || out.shape(1) != 3)
+        throw std::invalid_argument("normal_at: normals (n, 3), faces (m, 3), out (k, 3)");
+    check_index(faces.data(), faces.shape(0), normals.shape(0), "faces");
+    check_tri(tri.data(), n, faces.shape(0), true, "tri");
+    const float *Nn = normals.data();
+    const int32_t *F = faces.data();
+    const int64_t *tr = tri.data();
+    const double *U = u.data(), *V = v.data();
+    double *o = out.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        const int64_t f = tr[q];
+        if (f < 0) continue;
+        const int64_t a = F[f * 3], b = F[f * 3 + 1], c = F[f * 3 + 2];
+        const double b0 = 1.0 - U[q] - V[q];
+        double x = b0 * Nn[a * 3] + U[q] * Nn[b * 3] + V[q] * Nn[c * 3];
+        double y = b0 * Nn[a * 3 + 1] + U[q] * Nn[b * 3 + 1] + V[q] * Nn[c * 3 + 1];
+        double z = b0 * Nn[a * 3 + 2] + U[q] * Nn[b * 3 + 2] + V[q] * Nn[c * 3 + 2];
+        double inv = 1.0 / std::sqrt(x * x + y * y + z * z);
+        o[q * 3] = x * inv;
+        o[q * 3 + 1] = y * inv;
+        o[q * 3 + 2] = z * inv;
+    }
+}
+
+void bake_to_tangent(Arr<const double, 2> vn, Arr<const double, 2> vt, Arr<const double, 1> w, Arr<const double, 2> nh,
+                     bool orthonormal, Arr<double, 2> out) {
+    const size_t n = vn.shape(0);
+    for (auto sz : {vt.shape(0), w.shape(0), nh.shape(0), out.shape(0)}) check_rows(sz, n, "to_tangent");
+    const double *VN = vn.data(), *VT = vt.data(), *W = w.data(), *NH = nh.data();
+    double *o = out.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        double nx = VN[q * 3], ny = VN[q * 3 + 1], nz = VN[q * 3 + 2];
+        double tx = VT[q * 3], ty = VT[q * 3 + 1], tz = VT[q * 3 + 2];
+        if (orthonormal) {
+            double inv = 1.0 / std::sqrt(nx * nx + ny * ny + nz * nz);
+            nx *= inv;
+            ny *= inv;
+            nz *= inv;
+            double d = tx * nx + ty * ny + tz * nz;
+            tx = tx - d * nx;
+            ty = ty - d * ny;
+            tz = tz - d * nz;
+            inv = 1.0 / std::sqrt(tx * tx + ty * ty + tz * tz);
+            tx *= inv;
+            ty *= inv;
+            tz *= inv;
+        }
+        const double s = W[q];
+        double bx = s * (ny * tz - nz * ty), by = s * (nz * tx - nx * tz), bz = s * (nx * ty - ny * tx);
+        double bnx = by * nz - bz * ny, bny = bz * nx - bx * nz, bnz = bx * ny - by * nx;
+        double ntx = ny * tz - nz * ty, nty = nz * tx - nx * tz, ntz = nx * ty - ny * tx;
+        double tbx = ty * bz - tz * by, tby = tz * bx - tx * bz, tbz = tx * by - ty * bx;
+        double det = tx * bnx + ty * bny + tz * bnz;
+        double hx = NH[q * 3], hy = NH[q * 3 + 1], hz = NH[q * 3 + 2];
+        double m0 = (bnx * hx + bny * hy + bnz * hz) / det;
+        double m1 = (ntx * hx + nty * hy + ntz * hz) / det;
+        double m2 = (tbx * hx + tby * hy + tbz * hz) / det;
+        double inv = 1.0 / std::sqrt(m0 * m0 + m1 * m1 + m2 * m2);
+        o[q * 3] = m0 * inv;
+        o[q * 3 + 1] = m1 * inv;
+        o[q * 3 + 2] = m2 * inv;
+    }
+}
+
+void bake_normalize(Arr<const double, 2> acc, Arr<const bool, 1> covered, Arr<float, 2> out) {
+    const size_t n = acc.shape(0);
+    check_rows(covered.shape(0), n, "normalize");
+    check_rows(out.shape(0), n, "normalize");
+    const double *A = acc.data();
+    const bool *cv = covered.data();
+    float *o = out.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        if (!cv[q]) continue;
+        double x = A[q * 3], y = A[q * 3 + 1], z = A[q * 3 + 2];
+        double ln = std::sqrt(x * x + y * y + z * z);
+        if (ln > 0) {
+            o[q * 3] = static_cast<float>(x / ln);
+            o[q * 3 + 1] = static_cast<float>(y / ln);
+            o[q * 3 + 2] = static_cast<float>(z / ln);
+        }
+    }
+}
+
+void bake_hit_values(Arr<const float, 2> pos, Arr<const int32_t, 2> faces, Arr<const double, 1> curvature,
+                     Arr<const int64_t, 1> tri, Arr<const double, 2> bary, Arr<const double, 2> p,
+                     Arr<const float, 2> direction, Arr<double, 1> height, Arr<double, 1> curv) {
+    const size_t n = tri.shape(0);
+    const bool want_h = height.shape(0) > 0, want_c = curv.shape(0) > 0;
+    check_rows(bary.shape(0), n, "hit_values");
+    check_rows(p.shape(0), n, "hit_values");
+    check_rows(direction.shape(0), n, "hit_values");
+    if (want_h) check_rows(height.shape(0), n, "hit_values");
+    if (want_c) {
+        check_rows(curv.shape(0), n, "hit_values");
+        check_rows(curvature.shape(0), pos.shape(0), "curvature");
+    }
+    check_index(faces.data(), faces.shape(0), pos.shape(0), "faces");
+    check_tri(tri.data(), n, faces.shape(0), false, "tri");
+    const float *P = pos.data(), *D = direction.data();
+    const int32_t *F = faces.data();
+    const int64_t *tr = tri.data();
+    const double *K = curvature.data(), *B = bary.data(), *S = p.data();
+    double *H = height.data(), *Cv = curv.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        const int64_t f = tr[q];
+        const double *b = B + q * 3;
+        if (want_h) {
+            double acc = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                double x = b[0] * P[F[f * 3] * 3 + k] + b[1] * P[F[f * 3 + 1] * 3 + k] + b[2] * P[F[f * 3 + 2] * 3 + k];
+                acc += (x - S[q * 3 + k]) * -static_cast<double>(D[q * 3 + k]);
+            }
+            H[q] = acc;
+        }
+        if (want_c) Cv[q] = b[0] * K[F[f * 3]] + b[1] * K[F[f * 3 + 1]] + b[2] * K[F[f * 3 + 2]];
+    }
+}
+
+void bake_scatter_add(Arr<double, 2> acc, Arr<const int64_t, 1> idx, Arr<const double, 2> values) {
+    const size_t n = idx.shape(0), c = values.shape(1);
+    check_rows(values.shape(0), n, "scatter_add");
+    if (acc.shape(1) != c) throw std::invalid_argument("scatter_add: channels differ");
+    const int64_t *I = idx.data();
+    for (size_t q = 0; q < n; ++q)
+        if (I[q] < 0 || static_cast<size_t>(I[q]) >= acc.shape(0))
+            throw std::invalid_argument("scatter_add: an index outside the accumulator");
+    double *A = acc.data();
+    const double *V = values.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q)
+        for (size_t k = 0; k < c; ++k) A[I[q] * c + k] += V[q * c + k];
+}
+
+void bake_mean(Arr<const double, 2> acc, Arr<const int32_t, 1> count, Arr<const bool, 1> covered, Arr<float, 2> out) {
+    const size_t n = acc.shape(0), c = acc.shape(1);
+    check_rows(count.shape(0), n, "mean");
+    check_rows(covered.shape(0), n, "mean");
+    check_rows(out.shape(0), n, "mean");
+    if (out.shape(1) != c) throw std::invalid_argument("mean: channels differ");
+    const double *A = acc.data();
+    const int32_t *Cn = count.data();
+    const bool *cv = covered.data();
+    float *o = out.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q)
+        if (cv[q])
+            for (size_t k = 0; k < c; ++k) o[q * c + k] = static_cast<float>(A[q * c + k] / Cn[q]);
+}
+
+// UV rasterisation (normalkit.bake.raster; twin: tests/twins/bake_raster.py)
+constexpr int MAX_TILES = 16;
+
+inline double seg_dist2(double px, double py, double ax, double ay, double bx, double by) {
+    double dx = bx - ax, dy = by - ay;
+    double den = dx * dx + dy * dy;
+    double t = den == 0 ? 0.0 : std::min(1.0, std::max(0.0, ((px - ax) * dx + (py - ay) * dy) / den));
+    double ex = ax + t * dx - px, ey = ay + t * dy - py;
+    return ex * ex + ey * ey;
+}
+
+struct Raster {
+    const double *uv;
+    int64_t width, height;
+    double ox, oy, dilate;
+    int32_t *tri;
+    double *bary, *dist2;
+    int32_t *count;
+
+    void triangle(int64_t f, int64_t a, int64_t b, int64_t c, int64_t tu, int64_t tv) {
+        double ax = (uv[a * 2] - tu) * width - 0.5 - ox, ay = (uv[a * 2 + 1] - tv) * height - 0.5 - oy;
+        double bx = (uv[b * 2] - tu) * width - 0.5 - ox, by = (uv[b * 2 + 1] - tv) * height - 0.5 - oy;
+        double cx = (uv[c * 2] - tu) * width - 0.5 - ox, cy = (uv[c * 2 + 1] - tv) * height - 0.5 - oy;
+        double area = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay);
+        if (std::abs(area) < 1e-12) return;
+        int64_t j0 = std::max<int64_t>(static_cast<int64_t>(std::floor(std::min({ax, bx, cx}) - dilate)), 0);
+        int64_t j1 = std::min<int64_t>(static_cast<int64_t>(std::ceil(std::max({ax, bx, cx}) + dilate)), width - 1);
+        int64_t i0 = std::max<int64_t>(static_cast<int64_t>(std::floor(std::min({ay, by, cy}) - dilate)), 0);
+        int64_t i1 = std::min<int64_t>(static_cast<int64_t>(std::ceil(std::max({ay, by, cy}) + dilate)), height - 1);
+        double inv = 1.0 / area;
+        for (int64_t i = i0; i <= i1; ++i)
+            for (int64_t j = j0; j <= j1; ++j) {
+                const double px = static_cast<double>(j), py = static_cast<double>(i);
+                const double w0 = ((bx - px) * (cy - py) - (cx - px) * (by - py)) * inv;
+                const double w1 = ((cx - px) * (ay - py) - (ax - px) * (cy - py)) * inv;
+                const double w2 = 1.0 - w0 - w1;
+                const int64_t k = i * width + j;
+                if (w0 >= -1e-9 && w1 >= -1e-9 && w2 >= -1e-9) {
+                    if (dist2[k] == 0.0 && tri[k] >= 0 && std::min({w0, w1, w2}) > 1e-7) count[k] += 1;
+                    if (dist2[k] > 0.0 || tri[k] < 0) {
+                        tri[k] = static_cast<int32_t>(f);
+                        bary[k * 3] = w0;
+                        bary[k * 3 + 1] = w1;
+                        bary[k * 3 + 2] = w2;
+                        dist2[k] = 0.0;
+                        count[k] += 1;
+                    }
+                    continue;
+                }
+                if (dilate <= 0 || dist2[k] == 0.0) continue;
+                double d2 = std::min({seg_dist2(px, py, ax, ay, bx, by), seg_dist2(px, py, bx, by, cx, cy),
+                                      seg_dist2(px, py, cx, cy, ax, ay)});
+                if (d2 <= dilate * dilate && d2 < dist2[k]) {
+                    tri[k] = static_cast<int32_t>(f);
+                    bary[k * 3] = w0;
+                    bary[k * 3 + 1] = w1;
+                    bary[k * 3 + 2] = w2;
+                    dist2[k] = d2;
+                }
+            }
+    }
+};
+
+void rasterize(Arr<const double, 2> uv, Arr<const int64_t, 2> faces, int64_t width, int64_t height, double offset_x,
+               double offset_y, double dilate, Arr<int32_t, 2> tri, Arr<double, 3> bary, Arr<double, 2> dist2,
+               Arr<int32_t, 2> count) {
+    const size_t nf = faces.shape(0), nv = uv.shape(0);
+    if (uv.shape(1) != 2 || faces.shape(1) != 3 || width < 1 || height < 1)
+        throw std::invalid_argument("rasterize: uv (n, 2), faces (m, 3), a positive size");
+    for (auto *a : {&tri, &count})
+        if (a->shape(0) != static_cast<size_t>(height) || a->shape(1) != static_cast<size_t>(width))
+            throw std::invalid_argument("rasterize: outputs of the raster's size");
+    if (bary.shape(0) != static_cast<size_t>(height) || bary.shape(1) != static_cast<size_t>(width) ||
+        bary.shape(2) != 3 || dist2.shape(0) != static_cast<size_t>(height) ||
+        dist2.shape(1) != static_cast<size_t>(width))
+        throw std::invalid_argument("rasterize: outputs of the raster's size");
+    const int64_t *F = faces.data();
+    for (size_t i = 0; i < nf * 3; ++i)
+        if (F[i] < 0 || static_cast<size_t>(F[i]) >= nv) throw std::invalid_argument("faces: an index outside the UVs");
+    Raster r{uv.data(), width, height, offset_x, offset_y, dilate, tri.data(), bary.data(), dist2.data(), count.data()};
+    const double *U = uv.data();
+    nb::gil_scoped_release nogil;
+    for (size_t f = 0; f < nf; ++f) {
+        const int64_t a = F[f * 3], b = F[f * 3 + 1], c = F[f * 3 + 2];
+        const double pad_u = (dilate + 1.0) / width, pad_v = (dilate + 1.0) / height;
+        int64_t tu0 = static_cast<int64_t>(std::floor(std::min({U[a * 2], U[b * 2], U[c * 2]}) - pad_u));
+        int64_t tu1 = static_cast<int64_t>(std::floor(std::max({U[a * 2], U[b * 2], U[c * 2]}) + pad_u));
+        int64_t tv0 = static_cast<int64_t>(std::floor(std::min({U[a * 2 + 1], U[b * 2 + 1], U[c * 2 + 1]}) - pad_v));
+        int64_t tv1 = static_cast<int64_t>(std::floor(std::max({U[a * 2 + 1], U[b * 2 + 1], U[c * 2 + 1]}) + pad_v));
+        if ((tu1 - tu0 + 1) * (tv1 - tv0 + 1) > MAX_TILES) {
+            tu0 = tu1 = static_cast<int64_t>(std::floor((U[a * 2] + U[b * 2] + U[c * 2]) / 3));
+            tv0 = tv1 = static_cast<int64_t>(std::floor((U[a * 2 + 1] + U[b * 2 + 1] + U[c * 2 + 1]) / 3));
+        }
+        for (int64_t tu = tu0; tu <= tu1; ++tu)
+            for (int64_t tv = tv0; tv <= tv1; ++tv) r.triangle(static_cast<int64_t>(f), a, b, c, tu, tv);
+    }
+}
+
+// the closest point of a few candidate triangles (normalkit.bake.rays; Ericson 5.1.5; twin: tests/twins/bake_rays.py)
+inline void closest_bary(const double *p, const double *a, const double *b, const double *c, double *w) {
+    double ab[3], ac[3], ap[3], bp[3], cp[3];
+    for (int k = 0; k < 3; ++k) {
+        ab[k] = b[k] - a[k];
+        ac[k] = c[k] - a[k];
+        ap[k] = p[k] - a[k];
+    }
+    auto dot = [](const double *x, const double *y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
+    double d1 = dot(ab, ap), d2 = dot(ac, ap);
+    if (d1 <= 0 && d2 <= 0) {
+        w[0] = 1.0; w[1] = 0.0; w[2] = 0.0;
+        return;
+    }
+    for (int k = 0; k < 3; ++k) bp[k] = p[k] - b[k];
+    double d3 = dot(ab, bp), d4 = dot(ac, bp);
+    if (d3 >= 0 && d4 <= d3) {
+        w[0] = 0.0; w[1] = 1.0; w[2] = 0.0;
+        return;
+    }
+    double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        double v = d1 / (d1 - d3);
+        w[0] = 1 - v; w[1] = v; w[2] = 0.0;
+        return;
+    }
+    for (int k = 0; k < 3; ++k) cp[k] = p[k] - c[k];
+    double d5 = dot(ab, cp), d6 = dot(ac, cp);
+    if (d6 >= 0 && d5 <= d6) {
+        w[0] = 0.0; w[1] = 0.0; w[2] = 1.0;
+        return;
+    }
+    double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        double ww = d2 / (d2 - d6);
+        w[0] = 1 - ww; w[1] = 0.0; w[2] = ww;
+        return;
+    }
+    double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+        double ww = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        w[0] = 0.0; w[1] = 1 - ww; w[2] = ww;
+        return;
+    }
+    double den = 1.0 / (va + vb + vc);
+    double v = vb * den, ww = vc * den;
+    w[0] = 1 - v - ww; w[1] = v; w[2] = ww;
+}
+
+void closest(Arr<const double, 2> points, Arr<const double, 2> pos, Arr<const int64_t, 2> faces,
+             Arr<const int64_t, 2> cand, Arr<int64_t, 1> tri_out, Arr<double, 2> bary_out) {
+    const size_t n = points.shape(0), kc = cand.shape(1);
+    check_rows(cand.shape(0), n, "closest");
+    check_rows(tri_out.shape(0), n, "closest");
+    check_rows(bary_out.shape(0), n, "closest");
+    const int64_t *F = faces.data(), *Cd = cand.data();
+    for (size_t i = 0; i < faces.shape(0) * 3; ++i)
+        if (F[i] < 0 || static_cast<size_t>(F[i]) >= pos.shape(0)) throw std::invalid_argument("faces: an index outside");
+    for (size_t i = 0; i < n * kc; ++i)
+        if (Cd[i] < 0 || static_cast<size_t>(Cd[i]) >= faces.shape(0)) throw std::invalid_argument("cand: outside");
+    const double *Pt = points.data(), *Ps = pos.data();
+    int64_t *T = tri_out.data();
+    double *Bo = bary_out.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        double best = INFINITY;
+        const double *p = Pt + q * 3;
+        for (size_t c = 0; c < kc; ++c) {
+            const int64_t f = Cd[q * kc + c];
+            const double *a = Ps + F[f * 3] * 3, *b = Ps + F[f * 3 + 1] * 3, *cc = Ps + F[f * 3 + 2] * 3;
+            double w[3];
+            closest_bary(p, a, b, cc, w);
+            double d = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                double x = w[0] * a[k] + w[1] * b[k] + w[2] * cc[k];
+                d += (x - p[k]) * (x - p[k]);
+            }
+            if (d < best) {
+                best = d;
+                T[q] = f;
+                Bo[q * 3] = w[0];
+                Bo[q * 3 + 1] = w[1];
+                Bo[q * 3 + 2] = w[2];
+            }
+        }
+    }
+}
+
+// the bake's hemisphere rays and curvature (normalkit.bake.maps; twins: tests/twins/bake_maps.py)
+inline int64_t mix32(int64_t x) {
+    x = x & 0xFFFFFFFFll;
+    x ^= x >> 16;
+    x = (x * 0x7FEB352Dll) & 0xFFFFFFFFll;
+    x ^= x >> 15;
+    x = (x * 0x846CA68Bll) & 0xFFFFFFFFll;
+    x ^= x >> 16;
+    return x;
+}
+
+inline double radical_inverse(int64_t i) {
+    double r = 0.0, f = 0.5;
+    while (i > 0) {
+        if (i & 1) r += f;
+        i >>= 1;
+        f *= 0.5;
+    }
+    return r;
+}
+
+void hemisphere(Arr<const double, 2> points, Arr<const double, 2> normals, Arr<const double, 2> geo,
+                Arr<const int64_t, 1> seeds, int64_t rays, double sign, double offset, Arr<float, 2> origins,
+                Arr<float, 2> directions) {
+    const size_t n = points.shape(0);
+    for (auto sz : {normals.shape(0), geo.shape(0), seeds.shape(0)}) check_rows(sz, n, "hemisphere");
+    if (rays < 1 || origins.shape(0) != n * rays || directions.shape(0) != n * rays)
+        throw std::invalid_argument("hemisphere: rays >= 1 and (n * rays, 3) outputs");
+    const double *Pt = points.data(), *Nm = normals.data(), *G = geo.data();
+    const int64_t *Sd = seeds.data();
+    float *O = origins.data(), *D = directions.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        double nx = sign * Nm[q * 3], ny = sign * Nm[q * 3 + 1], nz = sign * Nm[q * 3 + 2];
+        double gx = G[q * 3], gy = G[q * 3 + 1], gz = G[q * 3 + 2];
+        if (gx * nx + gy * ny + gz * nz < 0) {
+            gx = -gx;
+            gy = -gy;
+            gz = -gz;
+        }
+        double s = nz >= 0 ? 1.0 : -1.0;
+        double a = -1.0 / (s + nz);
+        double b = nx * ny * a;
+        double t1x = 1.0 + s * nx * nx * a, t1y = s * b, t1z = -s * nx;
+        double t2x = b, t2y = s + ny * ny * a, t2z = -ny;
+        int64_t h = mix32(Sd[q] ^ (Sd[q] >> 32));
+        double r1 = (h & 0xFFFF) / 65536.0;
+        double r2 = (mix32(h + 0x9E3779B9ll) & 0xFFFF) / 65536.0;
+        double ox = Pt[q * 3] + offset * gx, oy = Pt[q * 3 + 1] + offset * gy, oz = Pt[q * 3 + 2] + offset * gz;
+        for (int64_t r = 0; r < rays; ++r) {
+            double u1 = (r + 0.5) / rays + r1;
+            u1 -= std::floor(u1);
+            double u2 = radical_inverse(r) + r2;
+            u2 -= std::floor(u2);
+            double rad = std::sqrt(u1);
+            double phi = 2.0 * 3.141592653589793 * u2;
+            double lx = rad * std::cos(phi), ly = rad * std::sin(phi), lz = std::sqrt(std::max(0.0, 1.0 - u1));
+            const size_t k = q * rays + r;
+            O[k * 3] = static_cast<float>(ox);
+            O[k * 3 + 1] = static_cast<float>(oy);
+            O[k * 3 + 2] = static_cast<float>(oz);
+            D[k * 3] = static_cast<float>(lx * t1x + ly * t2x + lz * nx);
+            D[k * 3 + 1] = static_cast<float>(lx * t1y + ly * t2y + lz * ny);
+            D[k * 3 + 2] = static_cast<float>(lx * t1z + ly * t2z + lz * nz);
+        }
+    }
+}
+
+void occlusion(Arr<const int32_t, 1> hit, Arr<const float, 2> directions, Arr<const double, 2> normals, int64_t rays,
+               Arr<double, 1> ao, Arr<double, 2> bent) {
+    const size_t n = ao.shape(0);
+    if (rays < 1 || hit.shape(0) != n * rays || directions.shape(0) != n * rays || normals.shape(0) != n ||
+        bent.shape(0) != n)
+        throw std::invalid_argument("occlusion: (n * rays) hits and directions, n normals and outputs");
+    const int32_t *Hh = hit.data();
+    const float *D = directions.data();
+    const double *Nm = normals.data();
+    double *A = ao.data(), *Bt = bent.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        int64_t free = 0;
+        double bx = 0.0, by = 0.0, bz = 0.0;
+        for (int64_t r = 0; r < rays; ++r) {
+            const size_t k = q * rays + r;
+            if (Hh[k] < 0) {
+                free += 1;
+                bx += D[k * 3];
+                by += D[k * 3 + 1];
+                bz += D[k * 3 + 2];
+            }
+        }
+        A[q] = static_cast<double>(free) / static_cast<double>(rays);
+        double ln = std::sqrt(bx * bx + by * by + bz * bz);
+        if (free == 0 || ln == 0.0) {
+            Bt[q * 3] = Nm[q * 3];
+            Bt[q * 3 + 1] = Nm[q * 3 + 1];
+            Bt[q * 3 + 2] = Nm[q * 3 + 2];
+        } else {
+            Bt[q * 3] = bx / ln;
+            Bt[q * 3 + 1] = by / ln;
+            Bt[q * 3 + 2] = bz / ln;
+        }
+    }
+}
+
+void distance(Arr<const int32_t, 1> hit, Arr<const double, 1> tfar, int64_t rays, double cap, Arr<double, 1> out) {
+    const size_t n = out.shape(0);
+    if (rays < 1 || hit.shape(0) != n * rays || tfar.shape(0) != n * rays)
+        throw std::invalid_argument("distance: (n * rays) hits and distances");
+    const int32_t *Hh = hit.data();
+    const double *Tf = tfar.data();
+    double *o = out.data();
+    nb::gil_scoped_release nogil;
+    for (size_t q = 0; q < n; ++q) {
+        double acc = 0.0;
+        for (int64_t r = 0; r < rays; ++r) {
+            const size_t k = q * rays + r;
+            acc += Hh[k] >= 0 ? std::min(Tf[k], cap) : cap;
+        }
+        o[q] = acc / (rays * cap);
+    }
+}
+
+void curvature_sums(Arr<const double, 2> pos, Arr<const double, 2> nrm, Arr<const int64_t, 2> faces,
+                    Arr<double, 2> sums) {
+    const size_t nv = pos.shape(0), nf = faces.shape(0);
+    if (nrm.shape(0) != nv || sums.shape(0) != nv || sums.shape(1) != 11 || faces.shape(1) != 3)
+        throw std::invalid_argument("curvature_sums: positions, normals and sums (n, 11) per vertex");
+    const int64_t *F = faces.data();
+    for (size_t i = 0; i < nf * 3; ++i)
+        if (F[i] < 0 || static_cast<size_t>(F[i]) >= nv) throw std::invalid_argument("faces: an index outside");
+    const double *P = pos.data(), *Nn = nrm.data();
+    double *S = sums.data();
+    nb::gil_scoped_release nogil;
+    for (size_t f = 0; f < nf; ++f)
+        for (int corner = 0; corner < 6; ++corner) {
+            const int64_t i = F[f * 3 + corner % 3], j = F[f * 3 + (corner % 3 + 1 + corner / 3) % 3];
+            double ex = P[j * 3] - P[i * 3], ey = P[j * 3 + 1] - P[i * 3 + 1], ez = P[j * 3 + 2] - P[i * 3 + 2];
+            double l2 = ex * ex + ey * ey + ez * ez;
+            if (l2 == 0.0) continue;
+            double k = ((Nn[j * 3] - Nn[i * 3]) * ex + (Nn[j * 3 + 1] - Nn[i * 3 + 1]) * ey +
+                        (Nn[j * 3 + 2] - Nn[i * 3 + 2]) * ez) / l2;
+            double nx = Nn[i * 3], ny = Nn[i * 3 + 1], nz = Nn[i * 3 + 2];
+            double s = nz >= 0 ? 1.0 : -1.0;
+            double a = -1.0 / (s + nz);
+            double b = nx * ny * a;
+            double u = ex * (1.0 + s * nx * nx * a) + ey * (s * b) + ez * (-s * nx);
+            double v = ex * b + ey * (s + ny * ny * a) + ez * (-ny);
+            double ln = u * u + v * v;
+            if (ln == 0.0) continue;
+            double uu = u * u / ln, uv = 2.0 * u * v / ln, vv = v * v / ln;
+            double *r = S + i * 11;
+            r[0] += uu * uu;
+            r[1] += uu * uv;
+            r[2] += uu * vv;
+            r[3] += uv * uv;
+            r[4] += uv * vv;
+            r[5] += vv * vv;
+            r[6] += uu * k;
+            r[7] += uv * k;
+            r[8] += vv * k;
+            r[9] += k;
+            r[10] += 1.0;
+        }
+}
+
+void curvature_solve(Arr<const double, 2> first, Arr<const double, 2> second, Arr<double, 1> out) {
+    const size_t n = out.shape(0);
+    if (first.shape(0) != n || second.shape(0) != n || first.shape(1) != 11 || second.shape(1) != 11)
+        throw std::invalid_argument("curvature_solve: two (n, 11) sums and an (n,) out");
+    const double *A = first.data(), *Bs = second.data();
+    double *o = out.data();
+    nb::gil_scoped_release nogil;
+    for (size_t i = 0; i < n; ++i) {
+        double r[11];
+        for (int k = 0; k < 11; ++k) r[k] = A[i * 11 + k] + Bs[i * 11 + k];
+        double cnt = r[10];
+        if (cnt == 0) {
+            o[i] = 0.0;
+            continue;
+        }
+        double m00 = r[0], m01 = r[1], m02 = r[2], m11 = r[3], m12 = r[4], m22 = r[5];
+        double r0 = r[6], r1 = r[7], r2 = r[8];
+        double det = m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m02) + m02 * (m01 * m12 - m11 * m02);
+        if (std::abs(det) < 1e-9 * (cnt * cnt * cnt)) {
+            o[i] = r[9] / cnt;
+            continue;
+        }
+        double xa = (r0 * (m11 * m22 - m12 * m12) - m01 * (r1 * m22 - m12 * r2) + m02 * (r1 * m12 - m11 * r2)) / det;
+        double xc = (m00 * (m11 * r2 - r1 * m12) - m01 * (m01 * r2 - r1 * m02) + r0 * (m01 * m12 - m11 * m02)) / det;
+        o[i] = 0.5 * (xa + xc);
+    }
+}
+
 }  // namespace
 
 NB_MODULE(_native, m) {
@@ -879,6 +1504,20 @@ NB_MODULE(_native, m) {
           "Lengyel's per-vertex tangents (n, 4) of an indexed triangle mesh");
     m.def("ambient_occlusion", &ambient_occlusion, arg("height"), arg("cos_d"), arg("sin_d"), arg("radius"),
           arg("wrap"), arg("out"), "Horizon-based AO of a height field (float64), per texel");
+    m.def("bake_surface", &bake_surface, "The low-poly interpolated as the vertex stage does, and each sample's ray");
+    m.def("bake_normal_at", &bake_normal_at, "Unit interpolated high-poly normals at hits (misses skipped)");
+    m.def("bake_to_tangent", &bake_to_tangent, "m = [T B N]^-1 n_high by Cramer's rule, normalised");
+    m.def("bake_normalize", &bake_normalize, "out = acc / |acc| where covered and |acc| > 0");
+    m.def("bake_hit_values", &bake_hit_values, "Height along the ray axis and interpolated curvature at hits");
+    m.def("bake_scatter_add", &bake_scatter_add, "acc[idx] += values (no repeated index within a call)");
+    m.def("bake_mean", &bake_mean, "out = acc / count where covered");
+    m.def("rasterize", &rasterize, "Triangles in UV space: triangle, barycentrics, distance, coverage count per texel");
+    m.def("closest", &closest, "The closest point among candidate triangles: (triangle, barycentrics) per point");
+    m.def("hemisphere", &hemisphere, "Cosine-weighted rays about each normal (stratified, seeded per sample)");
+    m.def("occlusion", &occlusion, "The unoccluded share of each sample's rays and their mean direction");
+    m.def("distance", &distance, "The mean of min(distance, cap) over each sample's rays, over cap");
+    m.def("curvature_sums", &curvature_sums, "Per vertex, the normal equations of the shape operator's fit");
+    m.def("curvature_solve", &curvature_solve, "Mean curvature per vertex from the two halves' sums");
     m.def("threads", &thread_count, "Threads a kernel uses (set_threads, else NORMALKIT_THREADS, else the CPU count)");
     m.def("set_threads", [](int n) { chosen_threads = n > 0 ? n : 0; }, arg("n"),
           "Threads the kernels called from this thread use from now on (0: NORMALKIT_THREADS or the CPU count)");

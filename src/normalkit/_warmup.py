@@ -1,8 +1,9 @@
-"""Compile and cache every numba kernel once, on tiny inputs (``normalkit compile``; ``make`` runs it).
+"""Compile and cache the kernels still in numba (MikkTSpace) once, on tiny inputs (``normalkit compile``; ``make``
+runs it). The others are compiled when the package is built (native/).
 
 numba compiles a kernel the first time it is called with a new type signature and keeps the machine code
 in its cache (``__pycache__`` beside the sources, or ``NUMBA_CACHE_DIR``). Without this step the first
-``generate`` takes about 10 s and the first ``tangents`` about 20 s longer than later runs.
+``tangents`` takes about 20 s longer than later runs.
 """
 
 from __future__ import annotations
@@ -19,22 +20,11 @@ def warm_up(log: IO[str] | None = None) -> float:
         if log is not None:
             print(f"[{time.perf_counter() - t0:5.1f}s] compiling {what}", file=log, flush=True)
 
-    # normals from height, quantisation, renormalisation, BC5, the radix select, generate's AO, welding and
-    # Lengyel's tangents are compiled with the package (native/): nothing to do for them here
-
+    # every other kernel (normals from height, quantisation, BC5, generate's AO, welding, Lengyel's tangents, the
+    # baker's) is compiled with the package (native/): only MikkTSpace is left to numba
     from .mesh import uv_sphere
     from .tangents import compute_tangents
 
     say("tangents")
-    sphere = uv_sphere(6, 8)
-    compute_tangents(sphere, method="mikktspace")
-    compute_tangents(sphere, method="lengyel")
-    try:
-        import embreex  # noqa: F401
-    except ImportError:  # the bake extra is not installed
-        return time.perf_counter() - t0
-    from .bake import bake_normals
-
-    say("bake")
-    bake_normals(sphere, sphere, size=8, padding=1)
+    compute_tangents(uv_sphere(6, 8), method="mikktspace")
     return time.perf_counter() - t0

@@ -68,16 +68,11 @@ def cmd_info(args, out: IO[str], err: IO[str]) -> int:
 
 
 def cmd_bake(args, out: IO[str], err: IO[str]) -> int:
-    from ..bake import maps
-    from ..bake._kernels import normal_at_kernel, surface_kernel, to_tangent_kernel
+    from ..bake.kinds import BAKE_MAPS  # the bake's kernels are compiled with the package: nothing to note
 
     op = OPERATIONS["bake"]
     options = op.options.from_namespace(args)
-    also = {name: getattr(args, f"{name}_out") for name in maps.BAKE_MAPS if getattr(args, f"{name}_out")}
-    kernels = [surface_kernel, normal_at_kernel, to_tangent_kernel]
-    if any(name in maps.RAY_MAPS for name in also):
-        kernels += [maps.hemisphere_kernel, maps.occlusion_kernel, maps.distance_kernel]
-    note_compiling(err, *kernels)
+    also = {name: getattr(args, f"{name}_out") for name in BAKE_MAPS if getattr(args, f"{name}_out")}
     result = op.run({"high": args.high, "low": args.low, "cage": args.cage}, args.output, options,
                     overwrite=args.force, report=args.report, progress=err, also=also, verify_image=args.verify_image)
     return show(result, out, err)

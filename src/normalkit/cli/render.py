@@ -129,5 +129,6 @@ def add_parsers(sub) -> None:
     force_option(d, "write into a folder that is not empty")
     d.set_defaults(func=cmd_demo)
 
-    c = sub.add_parser("compile", help="compile and cache the kernels now (otherwise the first run does it)")
+    c = sub.add_parser("compile", help="compile and cache the kernels still in numba (MikkTSpace) now (otherwise "
+                       "the first run does it; the others are compiled with the package)")
     c.set_defaults(func=cmd_compile)
