@@ -22,7 +22,7 @@ NEED_CXX := $(shell command -v g++ >/dev/null || echo g++) $(shell command -v cm
 NEED_BLENDER := $(shell command -v blender >/dev/null && [ -d /usr/lib/python3/dist-packages/numpy ] || echo blender python3-numpy)
 DEB_MISSING := $(strip $(NEED_EGL) $(NEED_GEGL) $(NEED_NODE) $(NEED_VENV) $(NEED_CHROMIUM) $(NEED_NVTT) $(NEED_CXX))
 
-.PHONY: demo test lint typecheck unit fuzz bench sysdeps clean
+.PHONY: demo test lint typecheck unit fuzz sanitize bench sysdeps clean
 
 $(STAMP): pyproject.toml | sysdeps
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "normalkit needs Python 3.10+"'
@@ -32,8 +32,6 @@ $(STAMP): pyproject.toml | sysdeps
 	@# node tools used as peers by the tests (Khronos glTF validator, MikkTSpace WASM); optional
 	@if command -v npm >/dev/null; then npm install -s --prefix $(VENV)/npm gltf-validator@2.0.0-dev.3.10 \
 		mikktspace@1.1.1 three@0.187.0 ktx-parse@1.1.0 @khronosgroup/gltf-viewer@1.1.0 >/dev/null 2>&1 || echo "note: npm tools not installed; their tests will skip"; fi
-	@# numba compiles the kernels once for this machine (about a minute), so no first run waits for it
-	$(BIN)/normalkit compile
 	@touch $(STAMP) $(NATIVE)
 
 # the compiled kernels again when their sources change (an editable install builds them once)
@@ -78,6 +76,10 @@ test: sysdeps lint typecheck unit
 # The long run of the property-based reader suite: about 10^5 cases (12 readers x 8,500), random seeds.
 fuzz: $(NATIVE)
 	FUZZ_EXAMPLES=8500 FUZZ_RANDOM=1 $(BIN)/pytest -q -p no:cacheprovider tests/test_fuzz.py
+
+# native/ under AddressSanitizer and UBSan: the kernels' twin tests and the fuzz suite's quick profile
+sanitize: $(NATIVE)
+	native/sanitize.sh
 
 bench: $(NATIVE)
 	$(BIN)/python benchmarks/run.py

@@ -1284,14 +1284,16 @@ void closest(Arr<const double, 2> points, Arr<const double, 2> pos, Arr<const in
 }
 
 // the bake's hemisphere rays and curvature (normalkit.bake.maps; twins: tests/twins/bake_maps.py)
-inline int64_t mix32(int64_t x) {
-    x = x & 0xFFFFFFFFll;
+// in unsigned arithmetic: the twin's int64 products wrap (numba), which signed C++ may not (UBSan found it);
+// the low 32 bits kept are the same either way
+inline int64_t mix32(int64_t v) {
+    uint64_t x = static_cast<uint64_t>(v) & 0xFFFFFFFFull;
     x ^= x >> 16;
-    x = (x * 0x7FEB352Dll) & 0xFFFFFFFFll;
+    x = (x * 0x7FEB352Dull) & 0xFFFFFFFFull;
     x ^= x >> 15;
-    x = (x * 0x846CA68Bll) & 0xFFFFFFFFll;
+    x = (x * 0x846CA68Bull) & 0xFFFFFFFFull;
     x ^= x >> 16;
-    return x;
+    return static_cast<int64_t>(x);
 }
 
 inline double radical_inverse(int64_t i) {
@@ -1477,6 +1479,495 @@ void curvature_solve(Arr<const double, 2> first, Arr<const double, 2> second, Ar
     }
 }
 
+// ------------------------------------------------------------------ MikkTSpace (normalkit.tangents; twin: tests/twins/mikk.py)
+// The reference mikktspace.c's stages on flat arrays, float32 like it; the twin's docstring states the rules.
+namespace mikk {
+
+constexpr int64_t MARK_DEGENERATE = 1, QUAD_ONE_DEGEN_TRI = 2, GROUP_WITH_ANY = 4, ORIENT_PRESERVING = 8;
+constexpr float FLT_MIN_ = 1.1754943508222875e-38f;
+
+inline bool not_zero(float x) { return std::abs(x) > FLT_MIN_; }
+
+inline float sqrt_f(float x) { return static_cast<float>(std::sqrt(static_cast<double>(x))); }
+
+inline void normalize_if(float *v) {
+    if (not_zero(v[0]) || not_zero(v[1]) || not_zero(v[2])) {
+        float inv = 1.0f / sqrt_f(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        v[0] *= inv;
+        v[1] *= inv;
+        v[2] *= inv;
+    }
+}
+
+inline void project(const float *src, const float *n, float *out) {
+    float d = n[0] * src[0] + n[1] * src[1] + n[2] * src[2];
+    float s0 = src[0], s1 = src[1], s2 = src[2];
+    out[0] = s0 - d * n[0];
+    out[1] = s1 - d * n[1];
+    out[2] = s2 - d * n[2];
+    normalize_if(out);
+}
+
+struct Mesh {
+    const float *pos, *nrm, *uv;
+    const int64_t *row;
+    int64_t nc;
+};
+
+inline void diagonals2(const float *attr, int ncomp, const int64_t *row, int64_t o, float &d02, float &d13) {
+    d02 = 0.0f;
+    d13 = 0.0f;
+    for (int c = 0; c < ncomp; ++c) {
+        float a = attr[row[o + 2] * ncomp + c] - attr[row[o] * ncomp + c];
+        float b = attr[row[o + 3] * ncomp + c] - attr[row[o + 1] * ncomp + c];
+        d02 += a * a;
+        d13 += b * b;
+    }
+}
+
+inline float tex_area(const float *uv, const int64_t *first, const int64_t *tw, int64_t g) {
+    int64_t i0 = first[tw[g * 3]], i1 = first[tw[g * 3 + 1]], i2 = first[tw[g * 3 + 2]];
+    float a = (uv[i1 * 2] - uv[i0 * 2]) * (uv[i2 * 2 + 1] - uv[i0 * 2 + 1]) -
+              (uv[i1 * 2 + 1] - uv[i0 * 2 + 1]) * (uv[i2 * 2] - uv[i0 * 2]);
+    return std::abs(a);
+}
+
+inline void push_neighbours(const int64_t *nbr, int64_t t, int64_t k, std::vector<int64_t> &stack) {
+    int64_t right = nbr[t * 3 + (k + 2) % 3];
+    if (right >= 0) stack.push_back(right);
+    int64_t left = nbr[t * 3 + k];
+    if (left >= 0) stack.push_back(left);
+}
+
+}  // namespace mikk
+
+int64_t mikktspace(Arr<const float, 2> pos_a, Arr<const float, 2> nrm_a, Arr<const float, 2> uv_a,
+                   Arr<const int64_t, 1> row_a, Arr<const int64_t, 1> face_start_a, Arr<const int64_t, 1> face_size_a,
+                   float threshold_cos, Arr<const int64_t, 1> wid_a, Arr<const int64_t, 1> first_a,
+                   Arr<float, 2> ts_os_a, Arr<bool, 1> ts_orient_a) {
+    using namespace mikk;
+    const int64_t nrows = pos_a.shape(0), nc = row_a.shape(0), nf = face_start_a.shape(0), nverts = first_a.shape(0);
+    if (pos_a.shape(1) != 3 || nrm_a.shape(0) != pos_a.shape(0) || nrm_a.shape(1) != 3 ||
+        uv_a.shape(0) != pos_a.shape(0) || uv_a.shape(1) != 2 || face_size_a.shape(0) != face_start_a.shape(0) ||
+        static_cast<int64_t>(wid_a.shape(0)) != nc || static_cast<int64_t>(ts_os_a.shape(0)) != nc ||
+        ts_os_a.shape(1) != 3 || static_cast<int64_t>(ts_orient_a.shape(0)) != nc)
+        throw std::invalid_argument("mikktspace: arrays of inconsistent shapes");
+    const float *pos = pos_a.data(), *nrm = nrm_a.data(), *uv = uv_a.data();
+    const int64_t *row = row_a.data(), *face_start = face_start_a.data(), *face_size = face_size_a.data();
+    const int64_t *wid = wid_a.data(), *first = first_a.data();
+    for (int64_t c = 0; c < nc; ++c)
+        if (row[c] < 0 || row[c] >= nrows || wid[c] < 0 || wid[c] >= nverts)
+            throw std::invalid_argument("mikktspace: a corner index outside its arrays");
+    for (int64_t v = 0; v < nverts; ++v)
+        if (first[v] < 0 || first[v] >= nrows) throw std::invalid_argument("mikktspace: first outside the rows");
+    for (int64_t f = 0; f < nf; ++f)
+        if ((face_size[f] != 3 && face_size[f] != 4) || face_start[f] < 0 || face_start[f] + face_size[f] > nc)
+            throw std::invalid_argument("mikktspace: faces of 3 or 4 corners inside the corners");
+    float *ts_os = ts_os_a.data();
+    bool *ts_orient = ts_orient_a.data();
+    nb::gil_scoped_release nogil;
+
+    // split faces
+    int64_t ntri = 0;
+    for (int64_t f = 0; f < nf; ++f) ntri += face_size[f] == 3 ? 1 : 2;
+    std::vector<int64_t> tri_c(ntri * 3), org(ntri), vnum(ntri * 3);
+    {
+        int64_t t = 0;
+        for (int64_t f = 0; f < nf; ++f) {
+            const int64_t o = face_start[f];
+            if (face_size[f] == 3) {
+                for (int k = 0; k < 3; ++k) {
+                    tri_c[t * 3 + k] = o + k;
+                    vnum[t * 3 + k] = k;
+                }
+                org[t] = f;
+                t += 1;
+                continue;
+            }
+            float d02, d13;
+            diagonals2(uv, 2, row, o, d02, d13);
+            bool diag02;
+            if (d02 < d13)
+                diag02 = true;
+            else if (d13 < d02)
+                diag02 = false;
+            else {
+                float p02, p13;
+                diagonals2(pos, 3, row, o, p02, p13);
+                diag02 = !(p13 < p02);
+            }
+            const int la[3] = {0, 1, diag02 ? 2 : 3}, lb[3] = {diag02 ? 0 : 1, 2, 3};
+            for (int k = 0; k < 3; ++k) {
+                tri_c[t * 3 + k] = o + la[k];
+                vnum[t * 3 + k] = la[k];
+                tri_c[(t + 1) * 3 + k] = o + lb[k];
+                vnum[(t + 1) * 3 + k] = lb[k];
+            }
+            org[t] = f;
+            org[t + 1] = f;
+            t += 2;
+        }
+    }
+    // classify
+    std::vector<int64_t> flag(ntri, 0);
+    int64_t ndeg = 0;
+    auto same_pos = [&](int64_t a, int64_t b) {
+        return pos[a * 3] == pos[b * 3] && pos[a * 3 + 1] == pos[b * 3 + 1] && pos[a * 3 + 2] == pos[b * 3 + 2];
+    };
+    for (int64_t t = 0; t < ntri; ++t) {
+        int64_t a = row[tri_c[t * 3]], b = row[tri_c[t * 3 + 1]], c = row[tri_c[t * 3 + 2]];
+        if (same_pos(a, b) || same_pos(a, c) || same_pos(b, c)) {
+            flag[t] |= MARK_DEGENERATE;
+            ndeg += 1;
+        }
+    }
+    for (int64_t t = 0; t < ntri - 1;) {
+        if (org[t] == org[t + 1]) {
+            bool da = (flag[t] & MARK_DEGENERATE) != 0, db = (flag[t + 1] & MARK_DEGENERATE) != 0;
+            if (da != db) {
+                flag[t] |= QUAD_ONE_DEGEN_TRI;
+                flag[t + 1] |= QUAD_ONE_DEGEN_TRI;
+            }
+            t += 2;
+        } else {
+            t += 1;
+        }
+    }
+    const int64_t ng = ntri - ndeg;
+    std::vector<int64_t> good, bad;
+    good.reserve(ng);
+    bad.reserve(ndeg);
+    for (int64_t t = 0; t < ntri; ++t) (flag[t] & MARK_DEGENERATE ? bad : good).push_back(t);
+    // triangle info
+    std::vector<int64_t> tw(ng * 3), gflag(ng);
+    std::vector<float> vos(ng * 3, 0.0f), vot(ng * 3, 0.0f), mags(ng, 0.0f), magt(ng, 0.0f);
+    parallel_blocks((ng + 4095) / 4096, [&](int64_t blk) {
+        for (int64_t g = blk * 4096; g < std::min(ng, (blk + 1) * 4096); ++g) {
+            const int64_t t = good[g];
+            for (int k = 0; k < 3; ++k) tw[g * 3 + k] = wid[tri_c[t * 3 + k]];
+            gflag[g] = flag[t] | GROUP_WITH_ANY;
+            const int64_t i0 = first[tw[g * 3]], i1 = first[tw[g * 3 + 1]], i2 = first[tw[g * 3 + 2]];
+            float t21x = uv[i1 * 2] - uv[i0 * 2], t21y = uv[i1 * 2 + 1] - uv[i0 * 2 + 1];
+            float t31x = uv[i2 * 2] - uv[i0 * 2], t31y = uv[i2 * 2 + 1] - uv[i0 * 2 + 1];
+            float area = t21x * t31y - t21y * t31x;
+            float os_[3], ot_[3];
+            for (int k = 0; k < 3; ++k) {
+                float d1 = pos[i1 * 3 + k] - pos[i0 * 3 + k], d2 = pos[i2 * 3 + k] - pos[i0 * 3 + k];
+                os_[k] = t31y * d1 - t21y * d2;
+                ot_[k] = -t31x * d1 + t21x * d2;
+            }
+            if (area > 0) gflag[g] |= ORIENT_PRESERVING;
+            if (not_zero(area)) {
+                float abs_area = std::abs(area);
+                float len_os = sqrt_f(os_[0] * os_[0] + os_[1] * os_[1] + os_[2] * os_[2]);
+                float len_ot = sqrt_f(ot_[0] * ot_[0] + ot_[1] * ot_[1] + ot_[2] * ot_[2]);
+                float sgn = (gflag[g] & ORIENT_PRESERVING) ? 1.0f : -1.0f;
+                if (not_zero(len_os))
+                    for (int k = 0; k < 3; ++k) vos[g * 3 + k] = (sgn / len_os) * os_[k];
+                if (not_zero(len_ot))
+                    for (int k = 0; k < 3; ++k) vot[g * 3 + k] = (sgn / len_ot) * ot_[k];
+                float mag_s = len_os / abs_area, mag_t = len_ot / abs_area;
+                mags[g] = mag_s;
+                magt[g] = mag_t;
+                if (not_zero(mag_s) && not_zero(mag_t)) gflag[g] &= ~GROUP_WITH_ANY;
+            }
+        }
+    });
+    for (int64_t g = 0; g < ng - 1;) {
+        const int64_t ta = good[g], tb = good[g + 1];
+        if (org[ta] == org[tb]) {
+            bool oa = (gflag[g] & ORIENT_PRESERVING) != 0, ob = (gflag[g + 1] & ORIENT_PRESERVING) != 0;
+            if (oa != ob) {
+                bool choose_first = (gflag[g + 1] & GROUP_WITH_ANY) != 0 ||
+                                    tex_area(uv, first, tw.data(), g) >= tex_area(uv, first, tw.data(), g + 1);
+                int64_t src = choose_first ? g : g + 1, dst = choose_first ? g + 1 : g;
+                gflag[dst] = (gflag[dst] & ~ORIENT_PRESERVING) | (gflag[src] & ORIENT_PRESERVING);
+            }
+            g += 2;
+        } else {
+            g += 1;
+        }
+    }
+    // neighbours: per vertex its triangles in order; each lower vertex pairs its edges
+    std::vector<int64_t> count(nverts + 1, 0), star(3 * ng), nbr(ng * 3, -1);
+    for (int64_t g = 0; g < ng; ++g)
+        for (int k = 0; k < 3; ++k) count[tw[g * 3 + k] + 1] += 1;
+    for (int64_t v = 0; v < nverts; ++v) count[v + 1] += count[v];
+    {
+        std::vector<int64_t> fill(count.begin(), count.end() - 1);
+        for (int64_t g = 0; g < ng; ++g)
+            for (int k = 0; k < 3; ++k) star[fill[tw[g * 3 + k]]++] = g;
+    }
+    const int64_t nblocks = std::max<int64_t>(1, std::min<int64_t>(nverts, 256));
+    parallel_blocks(nblocks, [&](int64_t blk) {
+        std::vector<int64_t> buf;
+        for (int64_t lo = blk * nverts / nblocks; lo < (blk + 1) * nverts / nblocks; ++lo) {
+            buf.clear();
+            for (int64_t q = count[lo]; q < count[lo + 1]; ++q) {
+                const int64_t f = star[q];
+                for (int e = 0; e < 3; ++e) {
+                    int64_t a = tw[f * 3 + e], b = tw[f * 3 + (e + 1) % 3];
+                    if ((a == lo && b > lo) || (b == lo && a > lo)) buf.push_back(f * 4 + e);
+                }
+            }
+            const size_t n = buf.size();
+            for (size_t i = 0; i < n; ++i) {
+                const int64_t f = buf[i] / 4, ea = buf[i] % 4;
+                if (nbr[f * 3 + ea] != -1) continue;
+                const int64_t a0 = tw[f * 3 + ea], a1 = tw[f * 3 + (ea + 1) % 3];
+                for (size_t j = i + 1; j < n; ++j) {
+                    const int64_t t2 = buf[j] / 4, eb = buf[j] % 4;
+                    const int64_t b0 = tw[t2 * 3 + eb], b1 = tw[t2 * 3 + (eb + 1) % 3];
+                    if (b0 == a1 && b1 == a0 && nbr[t2 * 3 + eb] == -1) {
+                        nbr[f * 3 + ea] = t2;
+                        nbr[t2 * 3 + eb] = f;
+                        break;
+                    }
+                }
+            }
+        }
+    });
+    // groups (Build4RuleGroups with an explicit stack)
+    std::vector<int64_t> assigned(ng * 3, -1), grp_rep, grp_start, members;
+    std::vector<char> grp_orient;
+    grp_rep.reserve(3 * ng);
+    grp_start.reserve(3 * ng + 1);
+    members.reserve(3 * ng);
+    {
+        std::vector<int64_t> stack;
+        for (int64_t f = 0; f < ng; ++f) {
+            if (gflag[f] & GROUP_WITH_ANY) continue;
+            for (int i = 0; i < 3; ++i) {
+                if (assigned[f * 3 + i] != -1) continue;
+                const int64_t gid = static_cast<int64_t>(grp_rep.size());
+                grp_rep.push_back(tw[f * 3 + i]);
+                const bool orient = (gflag[f] & ORIENT_PRESERVING) != 0;
+                grp_orient.push_back(orient);
+                grp_start.push_back(static_cast<int64_t>(members.size()));
+                members.push_back(f);
+                assigned[f * 3 + i] = gid;
+                stack.clear();
+                push_neighbours(nbr.data(), f, i, stack);
+                while (!stack.empty()) {
+                    const int64_t t = stack.back();
+                    stack.pop_back();
+                    const int64_t rep = grp_rep[gid];
+                    const int64_t k = tw[t * 3] == rep ? 0 : (tw[t * 3 + 1] == rep ? 1 : 2);
+                    if (assigned[t * 3 + k] != -1) continue;
+                    if (gflag[t] & GROUP_WITH_ANY)
+                        if (assigned[t * 3] == -1 && assigned[t * 3 + 1] == -1 && assigned[t * 3 + 2] == -1)
+                            gflag[t] = (gflag[t] & ~ORIENT_PRESERVING) | (orient ? ORIENT_PRESERVING : 0);
+                    if (((gflag[t] & ORIENT_PRESERVING) != 0) != orient) continue;
+                    members.push_back(t);
+                    assigned[t * 3 + k] = gid;
+                    push_neighbours(nbr.data(), t, k, stack);
+                }
+            }
+        }
+        grp_start.push_back(static_cast<int64_t>(members.size()));
+    }
+    const int64_t ngroups = static_cast<int64_t>(grp_rep.size()), nm = static_cast<int64_t>(members.size());
+    // phase A: each member's sub-group space, in parallel over blocks of groups
+    std::vector<float> sp_s(nm * 3), sp_t(nm * 3), sp_ms(nm), sp_mt(nm);
+    int64_t kmax = 1;
+    for (int64_t gid = 0; gid < ngroups; ++gid) kmax = std::max(kmax, grp_start[gid + 1] - grp_start[gid]);
+    const int64_t gblocks = std::max<int64_t>(1, std::min<int64_t>(ngroups, 8 * thread_count()));
+    parallel_blocks(gblocks, [&](int64_t blk) {
+        float n[3], e1[3], e2[3], res_s[3], res_t[3];
+        std::vector<float> ps(kmax * 3), pt(kmax * 3), sub_s(kmax * 3), sub_t(kmax * 3), sub_ms(kmax), sub_mt(kmax);
+        std::vector<int64_t> by_tri(kmax), sel(kmax), sub_sel(kmax * kmax), sub_len(kmax, 0);
+        for (int64_t gid = blk * ngroups / gblocks; gid < (blk + 1) * ngroups / gblocks; ++gid) {
+            const int64_t g0 = grp_start[gid], k_ = grp_start[gid + 1] - g0;
+            const int64_t *mem = members.data() + g0;
+            const int64_t rep = grp_rep[gid];
+            for (int k = 0; k < 3; ++k) n[k] = nrm[first[rep] * 3 + k];
+            for (int64_t m = 0; m < k_; ++m) {
+                project(&vos[mem[m] * 3], n, &ps[m * 3]);
+                project(&vot[mem[m] * 3], n, &pt[m * 3]);
+            }
+            for (int64_t m = 0; m < k_; ++m) {
+                by_tri[m] = m;
+                for (int64_t j = m; j > 0 && mem[by_tri[j - 1]] > mem[by_tri[j]]; --j) std::swap(by_tri[j - 1], by_tri[j]);
+            }
+            int64_t nsub = 0, full = -1;
+            for (int64_t m = 0; m < k_; ++m) {
+                const int64_t f = mem[m];
+                int64_t cnt = 0;
+                for (int64_t q = 0; q < k_; ++q) {
+                    const int64_t m2 = by_tri[q], t = mem[m2];
+                    const bool anyf = ((gflag[f] | gflag[t]) & GROUP_WITH_ANY) != 0;
+                    const float cs = ps[m * 3] * ps[m2 * 3] + ps[m * 3 + 1] * ps[m2 * 3 + 1] + ps[m * 3 + 2] * ps[m2 * 3 + 2];
+                    const float ct = pt[m * 3] * pt[m2 * 3] + pt[m * 3 + 1] * pt[m2 * 3 + 1] + pt[m * 3 + 2] * pt[m2 * 3 + 2];
+                    if (anyf || org[good[f]] == org[good[t]] || (cs > threshold_cos && ct > threshold_cos)) sel[cnt++] = m2;
+                }
+                int64_t found = cnt == k_ ? full : -1;
+                for (int64_t s_ = 0; s_ < (found < 0 ? nsub : 0); ++s_) {
+                    if (sub_len[s_] != cnt) continue;
+                    bool same = true;
+                    for (int64_t q = 0; q < cnt; ++q)
+                        if (sub_sel[s_ * kmax + q] != sel[q]) {
+                            same = false;
+                            break;
+                        }
+                    if (same) {
+                        found = s_;
+                        break;
+                    }
+                }
+                if (found < 0) {
+                    found = nsub++;
+                    sub_len[found] = cnt;
+                    for (int64_t q = 0; q < cnt; ++q) sub_sel[found * kmax + q] = sel[q];
+                    // EvalTspace over the selection
+                    for (int k = 0; k < 3; ++k) res_s[k] = res_t[k] = 0.0f;
+                    float ms = 0.0f, mt = 0.0f, angle_sum = 0.0f;
+                    for (int64_t q = 0; q < cnt; ++q) {
+                        const int64_t mm = sel[q], t = mem[mm];
+                        if (gflag[t] & GROUP_WITH_ANY) continue;
+                        const int64_t i = tw[t * 3] == rep ? 0 : (tw[t * 3 + 1] == rep ? 1 : 2);
+                        const int64_t c0 = first[tw[t * 3 + (i + 2) % 3]], c1 = first[tw[t * 3 + i]],
+                                      c2 = first[tw[t * 3 + (i + 1) % 3]];
+                        for (int k = 0; k < 3; ++k) {
+                            e1[k] = pos[c0 * 3 + k] - pos[c1 * 3 + k];
+                            e2[k] = pos[c2 * 3 + k] - pos[c1 * 3 + k];
+                        }
+                        project(e1, n, e1);
+                        project(e2, n, e2);
+                        float fc = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
+                        fc = std::min(std::max(fc, -1.0f), 1.0f);
+                        const float ang = static_cast<float>(std::acos(static_cast<double>(fc)));
+                        for (int k = 0; k < 3; ++k) {
+                            res_s[k] += ang * ps[mm * 3 + k];
+                            res_t[k] += ang * pt[mm * 3 + k];
+                        }
+                        ms += ang * mags[t];
+                        mt += ang * magt[t];
+                        angle_sum += ang;
+                    }
+                    normalize_if(res_s);
+                    normalize_if(res_t);
+                    if (angle_sum > 0) {
+                        ms /= angle_sum;
+                        mt /= angle_sum;
+                    }
+                    for (int k = 0; k < 3; ++k) {
+                        sub_s[found * 3 + k] = res_s[k];
+                        sub_t[found * 3 + k] = res_t[k];
+                    }
+                    sub_ms[found] = ms;
+                    sub_mt[found] = mt;
+                    if (cnt == k_) full = found;
+                }
+                for (int k = 0; k < 3; ++k) {
+                    sp_s[(g0 + m) * 3 + k] = sub_s[found * 3 + k];
+                    sp_t[(g0 + m) * 3 + k] = sub_t[found * 3 + k];
+                }
+                sp_ms[g0 + m] = sub_ms[found];
+                sp_mt[g0 + m] = sub_mt[found];
+            }
+        }
+    });
+    // phase B: write each member's space into its face corner (averaged where a quad's halves share it)
+    for (int64_t c = 0; c < nc; ++c) {
+        ts_os[c * 3] = 1.0f;
+        ts_os[c * 3 + 1] = 0.0f;
+        ts_os[c * 3 + 2] = 0.0f;
+        ts_orient[c] = false;
+    }
+    auto slot_of = [&](int64_t f, int64_t gid) {
+        const int64_t i = assigned[f * 3] == gid ? 0 : (assigned[f * 3 + 1] == gid ? 1 : 2);
+        return face_start[org[good[f]]] + vnum[good[f] * 3 + i];
+    };
+    if (ntri == 0 || org[ntri - 1] == ntri - 1) {  // triangles only: disjoint writes
+        for (int64_t gid = 0; gid < ngroups; ++gid)
+            for (int64_t q = grp_start[gid]; q < grp_start[gid + 1]; ++q) {
+                const int64_t slot = slot_of(members[q], gid);
+                for (int k = 0; k < 3; ++k) ts_os[slot * 3 + k] = sp_s[q * 3 + k];
+                ts_orient[slot] = grp_orient[gid];
+            }
+    } else {
+        std::vector<float> ts_ot(nc * 3, 0.0f), ts_ms(nc, 1.0f), ts_mt(nc, 1.0f);
+        for (int64_t c = 0; c < nc; ++c) ts_ot[c * 3 + 1] = 1.0f;
+        std::vector<int64_t> ts_cnt(nc, 0);
+        float res_s[3], res_t[3];
+        for (int64_t gid = 0; gid < ngroups; ++gid)
+            for (int64_t q = grp_start[gid]; q < grp_start[gid + 1]; ++q) {
+                const int64_t slot = slot_of(members[q], gid);
+                if (ts_cnt[slot] == 1) {
+                    const bool same = ts_ms[slot] == sp_ms[q] && ts_mt[slot] == sp_mt[q] &&
+                                      ts_os[slot * 3] == sp_s[q * 3] && ts_os[slot * 3 + 1] == sp_s[q * 3 + 1] &&
+                                      ts_os[slot * 3 + 2] == sp_s[q * 3 + 2] && ts_ot[slot * 3] == sp_t[q * 3] &&
+                                      ts_ot[slot * 3 + 1] == sp_t[q * 3 + 1] && ts_ot[slot * 3 + 2] == sp_t[q * 3 + 2];
+                    if (!same) {
+                        for (int k = 0; k < 3; ++k) {
+                            res_s[k] = ts_os[slot * 3 + k] + sp_s[q * 3 + k];
+                            res_t[k] = ts_ot[slot * 3 + k] + sp_t[q * 3 + k];
+                        }
+                        normalize_if(res_s);
+                        normalize_if(res_t);
+                        for (int k = 0; k < 3; ++k) {
+                            ts_os[slot * 3 + k] = res_s[k];
+                            ts_ot[slot * 3 + k] = res_t[k];
+                        }
+                        ts_ms[slot] = 0.5f * (ts_ms[slot] + sp_ms[q]);
+                        ts_mt[slot] = 0.5f * (ts_mt[slot] + sp_mt[q]);
+                    }
+                    ts_cnt[slot] = 2;
+                } else {
+                    for (int k = 0; k < 3; ++k) {
+                        ts_os[slot * 3 + k] = sp_s[q * 3 + k];
+                        ts_ot[slot * 3 + k] = sp_t[q * 3 + k];
+                    }
+                    ts_ms[slot] = sp_ms[q];
+                    ts_mt[slot] = sp_mt[q];
+                    ts_cnt[slot] = 1;
+                }
+                ts_orient[slot] = grp_orient[gid];
+            }
+    }
+    // degenerate triangles copy from the first good corner with the same welded vertex
+    std::vector<int64_t> first_good(nverts, -1);
+    for (int64_t g = 0; g < ng; ++g)
+        for (int k = 0; k < 3; ++k)
+            if (first_good[tw[g * 3 + k]] < 0) first_good[tw[g * 3 + k]] = 3 * g + k;
+    auto copy_space = [&](int64_t dst, int64_t src) {
+        for (int k = 0; k < 3; ++k) ts_os[dst * 3 + k] = ts_os[src * 3 + k];
+        ts_orient[dst] = ts_orient[src];
+    };
+    for (int64_t bi = 0; bi < ndeg; ++bi) {
+        const int64_t t = bad[bi];
+        if (flag[t] & QUAD_ONE_DEGEN_TRI) continue;
+        for (int k = 0; k < 3; ++k) {
+            const int64_t j = first_good[wid[tri_c[t * 3 + k]]];
+            if (j >= 0) {
+                const int64_t sg = j / 3, sk = j % 3;
+                copy_space(face_start[org[t]] + vnum[t * 3 + k], face_start[org[good[sg]]] + vnum[good[sg] * 3 + sk]);
+            }
+        }
+    }
+    for (int64_t g = 0; g < ng; ++g) {  // the missing corner of a quad whose other half is degenerate
+        const int64_t t = good[g];
+        if ((flag[t] & QUAD_ONE_DEGEN_TRI) == 0) continue;
+        const int64_t bits = (1ll << vnum[t * 3]) | (1ll << vnum[t * 3 + 1]) | (1ll << vnum[t * 3 + 2]);
+        int64_t missing = 0;
+        if ((bits & 2) == 0)
+            missing = 1;
+        else if ((bits & 4) == 0)
+            missing = 2;
+        else if ((bits & 8) == 0)
+            missing = 3;
+        const int64_t o = face_start[org[t]], dp = o + missing;
+        for (int k = 0; k < 3; ++k) {
+            const int64_t sp_ = o + vnum[t * 3 + k];
+            if (same_pos(row[sp_], row[dp])) {
+                copy_space(dp, sp_);
+                break;
+            }
+        }
+    }
+    return ndeg;
+}
+
 }  // namespace
 
 NB_MODULE(_native, m) {
@@ -1518,6 +2009,7 @@ NB_MODULE(_native, m) {
     m.def("distance", &distance, "The mean of min(distance, cap) over each sample's rays, over cap");
     m.def("curvature_sums", &curvature_sums, "Per vertex, the normal equations of the shape operator's fit");
     m.def("curvature_solve", &curvature_solve, "Mean curvature per vertex from the two halves' sums");
+    m.def("mikktspace", &mikktspace, "MikkTSpace tangent and orientation of every face corner; the degenerate count");
     m.def("threads", &thread_count, "Threads a kernel uses (set_threads, else NORMALKIT_THREADS, else the CPU count)");
     m.def("set_threads", [](int n) { chosen_threads = n > 0 ? n : 0; }, arg("n"),
           "Threads the kernels called from this thread use from now on (0: NORMALKIT_THREADS or the CPU count)");

@@ -310,9 +310,9 @@ def test_a_longer_wall_is_framed_whole(tmp_path):
     assert cols[0] > 0 and cols[-1] < 159 and cols[-1] - cols[0] > 0.8 * 160  # whole, and not tiny
 
 
-def test_the_first_run_says_that_kernels_compile_and_later_runs_do_not(tmp_path, textures):
-    """A fresh numba cache (its own NUMBA_CACHE_DIR): the note once, then silence, for a command whose kernels
-    are still numba's (tangents: MikkTSpace); never for one whose kernels are compiled with the package."""
+def test_no_command_compiles_or_loads_numba(tmp_path, textures):
+    """The kernels are compiled when the package is built: a fresh process runs generate, convert, encode,
+    tangents and bake without importing numba or writing a JIT cache, and says nothing about compiling."""
     from normalkit.io import write_gltf
     from normalkit.mesh import uv_sphere
     from normalkit.scene import Instance, Scene
@@ -320,15 +320,18 @@ def test_the_first_run_says_that_kernels_compile_and_later_runs_do_not(tmp_path,
     n = tmp_path / "n.png"
     write_normal_map(n, np.dstack([np.zeros((8, 8, 2)), np.ones((8, 8))]).astype(np.float32))
     mesh = write_gltf(tmp_path / "s.glb", Scene(instances=[Instance(uv_sphere(6, 8), np.eye(4))]))
+    probe = ("import sys, runpy; sys.argv = ['normalkit'] + sys.argv[1:]\n"
+             "from normalkit.cli import main\ncode = main()\nprint('NUMBA' if 'numba' in sys.modules else 'none')\n"
+             "sys.exit(code)")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    notes: dict[str, list[bool]] = {"convert": [], "tangents": []}
-    for i in range(2):
-        for command, src, out in (("convert", n, f"c{i}.png"), ("tangents", mesh, f"t{i}.glb")):
-            p = subprocess.run([sys.executable, "-m", "normalkit", command, str(src), "-o", str(tmp_path / out)],
-                               capture_output=True, text=True, env=env, timeout=300)
-            assert p.returncode == 0, p.stderr
-            notes[command].append("compiling normalkit's kernels" in p.stderr)
-    assert notes == {"convert": [False, False], "tangents": [True, False]}
+    for words in (["generate", str(textures / "t00.png"), "-o", str(tmp_path / "g.png")],
+                  ["convert", str(n), "-o", str(tmp_path / "c.png")], ["encode", str(n), "-o", str(tmp_path / "e.dds")],
+                  ["tangents", str(mesh), "-o", str(tmp_path / "t.glb")],
+                  ["bake", "--high", str(mesh), "--low", str(mesh), "-o", str(tmp_path / "b.png"), "--size", "16"]):
+        p = subprocess.run([sys.executable, "-c", probe, *words], capture_output=True, text=True, env=env, timeout=300)
+        assert p.returncode == 0, p.stderr
+        assert p.stdout.strip().splitlines()[-1] == "none" and "compil" not in p.stderr, (words, p.stderr)
+    assert not (tmp_path / "cache").exists()
 
 
 @pytest.mark.parametrize("closed", [1, 2])

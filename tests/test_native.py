@@ -201,3 +201,53 @@ def test_welding_lengyel_and_ambient_occlusion_are_the_twins_bytes():
         ao_kernel(h, np.cos(phi), np.sin(phi), 7, wrap, a)
         _native.ambient_occlusion(h, np.cos(phi), np.sin(phi), 7, wrap, b)
         assert a.tobytes() == b.tobytes()
+
+
+def _mikk_inputs(p, n, t, row, sizes, threshold=180.0):
+    import math
+
+    from normalkit.tangents.weld import weld
+
+    p, n, t = (np.ascontiguousarray(a, np.float32) for a in (p, n, t))
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    thr = np.float32(math.cos(math.radians(np.float32(threshold))))
+    wid_rows, first = weld(np.concatenate([p, n, t], axis=1))
+    return (p, n, t, np.ascontiguousarray(row, np.int64), start, np.asarray(sizes, np.int64), thr,
+            np.ascontiguousarray(wid_rows[row]), first)
+
+
+def _mikk_cases():
+    from pathlib import Path
+
+    from normalkit.io import load_scene
+    from normalkit.mesh import cube, plane, torus, uv_sphere
+
+    for m in (uv_sphere(12, 24), cube(2.0), plane(2, 2), torus(1.0, 0.3)):
+        for threshold in (180.0, 40.0):
+            yield _mikk_inputs(m.positions, m.normals, m.uvs[0], m.faces.reshape(-1), np.full(len(m.faces), 3),
+                               threshold)
+    m = uv_sphere(10, 20)  # quads: pairs of its triangles, unindexed corners
+    q = np.array([[a[0], a[1], a[2], b[2]] for a, b in zip(m.faces[::2], m.faces[1::2], strict=False)]).reshape(-1)
+    for threshold in (180.0, 30.0):
+        yield _mikk_inputs(m.positions[q], m.normals[q], m.uvs[0][q], np.arange(len(q)), np.full(len(q) // 4, 4),
+                           threshold)
+    m = uv_sphere(8, 16)  # a degenerate triangle and mirrored UVs
+    p = m.positions.copy()
+    p[m.faces[3, 1]] = p[m.faces[3, 0]]
+    uv = m.uvs[0].copy()
+    uv[:, 0] = np.where(m.positions[:, 0] > 0, 1 - uv[:, 0], uv[:, 0])
+    yield _mikk_inputs(p, m.normals, uv, m.faces.reshape(-1), np.full(len(m.faces), 3))
+    for name in ("NormalTangentMirrorTest.glb", "NormalTangentTest.glb"):
+        for inst in load_scene(Path(__file__).parent / "assets" / "gltf" / name).instances:
+            mm = inst.mesh
+            yield _mikk_inputs(mm.positions, mm.normals, mm.uvs[0], mm.faces.reshape(-1), np.full(len(mm.faces), 3))
+
+
+def test_mikktspace_is_the_twins_bytes_on_triangles_quads_degenerate_and_mirrored_meshes():
+    from .twins.mikk import mikktspace_kernel
+
+    for args in _mikk_cases():
+        tangents, orient, degenerate = mikktspace_kernel(*args)
+        ts, o = np.empty((len(args[3]), 3), np.float32), np.empty(len(args[3]), np.bool_)
+        assert _native.mikktspace(*args, ts, o) == degenerate
+        assert tangents.tobytes() == ts.tobytes() and np.array_equal(orient, o)

@@ -88,6 +88,11 @@ def curvature_sums(arg0: Annotated[NDArray[numpy.float64], dict(shape=(None, Non
 def curvature_solve(arg0: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], arg1: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], arg2: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')], /) -> None:
     """Mean curvature per vertex from the two halves' sums"""
 
+def mikktspace(arg0: Annotated[NDArray[numpy.float32], dict(shape=(None, None), order='C', device='cpu', writable=False)], arg1: Annotated[NDArray[numpy.float32], dict(shape=(None, None), order='C', device='cpu', writable=False)], arg2: Annotated[NDArray[numpy.float32], dict(shape=(None, None), order='C', device='cpu', writable=False)], arg3: Annotated[NDArray[numpy.int64], dict(shape=(None,), order='C', device='cpu', writable=False)], arg4: Annotated[NDArray[numpy.int64], dict(shape=(None,), order='C', device='cpu', writable=False)], arg5: Annotated[NDArray[numpy.int64], dict(shape=(None,), order='C', device='cpu', writable=False)], arg6: float, arg7: Annotated[NDArray[numpy.int64], dict(shape=(None,), order='C', device='cpu', writable=False)], arg8: Annotated[NDArray[numpy.int64], dict(shape=(None,), order='C', device='cpu', writable=False)], arg9: Annotated[NDArray[numpy.float32], dict(shape=(None, None), order='C', device='cpu')], arg10: Annotated[NDArray[numpy.bool_], dict(shape=(None,), order='C', device='cpu')], /) -> int:
+    """
+    MikkTSpace tangent and orientation of every face corner; the degenerate count
+    """
+
 def threads() -> int:
     """
     Threads a kernel uses (set_threads, else NORMALKIT_THREADS, else the CPU count)

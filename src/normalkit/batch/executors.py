@@ -32,8 +32,8 @@ def _worker_init() -> None:
 
 
 class LocalExecutor:
-    """Worker processes on this machine (spawned: numba's threads do not survive a fork). Only as many groups as
-    there are workers are handed to the pool at a time, so that after an interrupt nothing queued starts."""
+    """Worker processes on this machine (spawned: forking a process whose threads run is not safe). Only as many
+    groups as there are workers are handed to the pool at a time, so that after an interrupt nothing queued starts."""
 
     def __init__(self, workers: int | None = None):
         self.workers = workers or os.cpu_count() or 1

@@ -117,7 +117,7 @@ def run_group(jobs: list[Job], threads: int | None = None) -> list[Result]:
     if threads:
         from .._threads import use_threads
 
-        use_threads(threads, process=True)
+        use_threads(threads)
     return [run_job(j) for j in jobs]
 
 

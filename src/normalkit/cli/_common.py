@@ -1,6 +1,5 @@
 """What every command shares: the parser that errs in one line, options added from their declarations, messages
-in the CLI's words, printing an operation's result, JSON that stays JSON, and the note printed when numba
-compiles the kernels for the first time.
+in the CLI's words, printing an operation's result, JSON that stays JSON.
 
 Every check raises :class:`~normalkit.errors.NormalkitError` (exit status 2) or ``argparse.ArgumentTypeError``
 (argparse turns it into one line naming the option, also exit 2).
@@ -11,7 +10,6 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import os
 import re
 from typing import IO, Any
 
@@ -116,20 +114,3 @@ def dump_json(obj, out: IO[str]) -> None:
     from ..ops._result import finite
 
     print(json.dumps(finite(obj), allow_nan=False), file=out)
-
-
-# ---------------------------------------------------------------- first run: numba compiles
-def kernels_compiled(*dispatchers) -> bool:
-    """Whether numba's on-disk cache holds any of these kernels: none means a first run (True when it cannot
-    tell). Inlined helpers never get a cache entry of their own, so one entry is the sign, not all."""
-    try:
-        return any(os.path.exists(d._cache._cache_file._index_path) for d in dispatchers)
-    except AttributeError:  # another numba layout: say nothing rather than guess
-        return True
-
-
-def note_compiling(err: IO[str], *dispatchers) -> None:
-    """Say once, before a first run, that the kernels are being compiled (it takes up to a minute)."""
-    if not kernels_compiled(*dispatchers):
-        print("note: compiling normalkit's kernels for this machine (first run only; `normalkit compile` "
-              "does it ahead)", file=err, flush=True)

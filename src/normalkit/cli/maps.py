@@ -7,12 +7,12 @@ from typing import IO, Any
 
 from ..errors import NormalkitError
 from ..ops import OPERATIONS
-from ._common import add_options, dump_json, force_option, note_compiling, show
+from ._common import add_options, dump_json, force_option, show
 from .batching import add_batch_options
 
 
 def run_many(command: str, args: argparse.Namespace, out: IO[str], err: IO[str], *, name: str,
-             suffixes: tuple[str, ...] | None = None, kernels=None, **kwargs: Any) -> int:
+             suffixes: tuple[str, ...] | None = None, **kwargs: Any) -> int:
     """One input to one file, or many inputs into the folder ``args.output`` (a batch: see cli/batching.py).
 
     The folder is made when the first job starts; every output is checked before the first job runs."""
@@ -25,8 +25,6 @@ def run_many(command: str, args: argparse.Namespace, out: IO[str], err: IO[str],
     suffixes = suffixes or WRITE_SUFFIXES
     paths = expand_inputs(args.inputs)
     if not is_folder_output(args.output, paths):
-        if kernels is not None:
-            note_compiling(err, *kernels())
         result = op.run({"input": str(paths[0])}, args.output, options, overwrite=args.force, **kwargs)
         return show(result, out, err, as_json=getattr(args, "json", False))
     suffix = args.ext if args.ext.startswith(".") else f".{args.ext}"

@@ -6,13 +6,12 @@ from typing import IO, Any
 
 from ..errors import NormalkitError
 from ..ops import OPERATIONS
-from ._common import add_options, dump_json, force_option, note_compiling, show
+from ._common import add_options, dump_json, force_option, show
 from .batching import add_batch_options
 
 
 def cmd_tangents(args, out: IO[str], err: IO[str]) -> int:
     from ..batch.plan import expand_inputs, is_folder_output
-    from ..ops.meshes import tangent_kernels
     from .batching import run_folder
 
     op = OPERATIONS["tangents"]
@@ -23,7 +22,6 @@ def cmd_tangents(args, out: IO[str], err: IO[str]) -> int:
         if ext.lower() not in (".glb", ".gltf"):
             raise NormalkitError(f"--ext {ext}: expected .glb or .gltf")
         return run_folder(args, paths, command="tangents", options=options, name="{stem}", suffix=ext, err=err)
-    note_compiling(err, *tangent_kernels(options.method))
     result = op.run({"input": str(paths[0])}, args.output, options, overwrite=args.force)
     if args.json:
         result.notes = []  # they are in the JSON object

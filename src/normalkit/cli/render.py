@@ -85,10 +85,11 @@ def _is_loopback(host: str) -> bool:
 
 
 def cmd_compile(args, out: IO[str], err: IO[str]) -> int:
-    from .._warmup import warm_up
+    """Kept for scripts that call it: the kernels are compiled when the package is built (native/)."""
+    from .. import _native
 
-    seconds = warm_up(log=err)
-    print(f"kernels compiled and cached ({seconds:.1f} s)", file=out)
+    print(f"nothing to compile: normalkit's kernels were compiled when it was installed ({_native.__name__}, "
+          f"{_native.threads()} threads)", file=out)
     return 0
 
 
@@ -129,6 +130,6 @@ def add_parsers(sub) -> None:
     force_option(d, "write into a folder that is not empty")
     d.set_defaults(func=cmd_demo)
 
-    c = sub.add_parser("compile", help="compile and cache the kernels still in numba (MikkTSpace) now (otherwise "
-                       "the first run does it; the others are compiled with the package)")
+    c = sub.add_parser("compile", help="nothing to do: the kernels are compiled when normalkit is installed (kept "
+                       "for scripts that call it)")
     c.set_defaults(func=cmd_compile)

@@ -263,7 +263,7 @@ def generate(input: PathLike, output: PathLike, options: GenerateOptions = DEFAU
     compressed = suffix in COMPRESSED_SUFFIXES  # encoded from the float vectors
     integer = suffix not in FLOAT_SUFFIXES and not compressed  # quantised in the same pass
     bits = options.bits if integer else None
-    # load numba and the kernel while the image decodes (see generate.preload)
+    # import the kernels' modules while the image decodes (see generate.preload)
     loader = threading.Thread(target=_preload, args=(bits,), daemon=True)
     loader.start()
     image = read_image(input)

@@ -62,15 +62,6 @@ class BakeOptions(Options):
                                "(body_low from body_high)")
 
 
-def tangent_kernels(method: str) -> tuple:
-    """The numba kernels a method runs (for the first-run note): Lengyel's is compiled with the package."""
-    if method == "lengyel":
-        return ()
-    from ..tangents import _mikk_kernel as mk
-
-    return tuple(getattr(mk, n) for n in dir(mk) if hasattr(getattr(mk, n), "_cache"))
-
-
 def tangent_uv_set(scene: Any, mesh: Any) -> int:
     """The UV set a mesh's tangents come from: its normal texture's (glTF 3.7.2.1: tangents SHOULD be computed
     from the set the normal texture reads), else 0."""

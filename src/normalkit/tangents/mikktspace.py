@@ -1,4 +1,5 @@
-"""MikkTSpace tangents, matching the reference mikktspace.c (see ``_mikk_kernel`` for the rules).
+"""MikkTSpace tangents, matching the reference mikktspace.c (the rules: tests/twins/mikk.py, the twin of the compiled
+kernel in native/kernels.cpp).
 
 The interface is the reference's: unindexed face corners in, one tangent and sign per corner out.
 Feed it what the renderer and baker agree on (docs/conventions.md): for glTF UVs, v' = 1 - v, and keep the sign.
@@ -63,7 +64,7 @@ def mikktspace_indexed(positions: NDArray, normals: NDArray, uvs: NDArray, faces
 
 def _run(p: NDArray, n: NDArray, t: NDArray, row: NDArray, face_sizes: NDArray | None,
          angular_threshold: float) -> tuple[NDArray, int]:
-    from ._mikk_kernel import mikktspace_kernel
+    from .._native import mikktspace as mikktspace_kernel  # native/kernels.cpp (twin: tests/twins/mikk.py)
 
     c = len(row)
     sizes = np.full(c // 3, 3, np.int64) if face_sizes is None else np.asarray(face_sizes, np.int64)
@@ -79,7 +80,10 @@ def _run(p: NDArray, n: NDArray, t: NDArray, row: NDArray, face_sizes: NDArray |
     thr = np.float32(math.cos(math.radians(np.float32(angular_threshold))))
     # the reference's weld: one number per distinct (P, N, UV) row; rows no corner reads are harmless
     wid_rows, first = weld(np.concatenate([p, n, t], axis=1))
-    tang, orient, degenerate = mikktspace_kernel(p, n, t, row, start, sizes, thr, wid_rows[row], first)
+    tang = np.empty((c, 3), np.float32)
+    orient = np.empty(c, np.bool_)
+    degenerate = mikktspace_kernel(p, n, t, np.ascontiguousarray(row, np.int64), start, sizes, float(thr),
+                                   np.ascontiguousarray(wid_rows[row], np.int64), first, tang, orient)
     out = np.empty((c, 4), np.float32)
     out[:, :3] = tang
     out[:, 3] = np.where(orient, 1.0, -1.0)

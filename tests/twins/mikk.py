@@ -1,4 +1,5 @@
-"""The MikkTSpace algorithm (Mikkelsen 2008, reference mikktspace.c) on flat arrays, compiled by numba.
+"""Twin of native/kernels.cpp's MikkTSpace (was normalkit.tangents._mikk_kernel; numba): the algorithm (Mikkelsen
+2008, reference mikktspace.c) on flat arrays.
 
 Same stages and rules as the reference, in float32 like it: split quads on the shorter UV diagonal;
 weld corners with equal (P, N, UV); mark triangles with two equal positions degenerate; per good
