@@ -120,11 +120,13 @@ def test_the_page_shows_the_baked_maps_and_the_low_poly_with_its_normal_map(serv
         page.wait_for_function("document.body.dataset.ready === '1'", timeout=90_000)
         page.click('[data-view="baked"]')
         page.select_option("#baked_map", "ao")
-        page.wait_for_timeout(800)
-        assert "ao map" in page.inner_text("#flat_caption")
+        # waits for what the page shows, not for a fixed time (a busy machine took longer than 1.5 s here)
+        page.wait_for_function("document.querySelector('#flat_caption').innerText.includes('ao map')",
+                               timeout=60_000)
         page.click('[data-view="3d"]')
         page.select_option("#mesh", "bake")
-        page.wait_for_timeout(1500)
+        page.wait_for_function("document.querySelector('#gl_caption').innerText.startsWith('rock_low.glb')",
+                               timeout=60_000)
         page.evaluate("window.studio.fixedSize = [320, 240]; window.studio.draw()")
         page.wait_for_timeout(800)
         assert page.inner_text("#gl_caption").startswith("rock_low.glb")
