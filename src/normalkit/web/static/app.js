@@ -582,17 +582,28 @@ function ownParts() {  // the parts to draw for the Materials choice, or null (t
                                                     textures: { ...q.material.textures, normal: viewer.textures.normal } } }));
 }
 
+let meshLoads = 0;  // the mesh chosen last wins, whichever request answers first
+
 async function loadMesh(name) {
+  const mine = ++meshLoads;
+  const bake = name === "bake" && view === "3d";
+  let mesh, normal, base;
+  if (bake) {  // the low-poly with the maps baked for it, at its own UVs (UV scale 1)
+    mesh = await (await api("/api/bake/mesh")).json();
+    normal = await bakedImage("normal");
+    base = state.bake.maps.includes("albedo") ? await bakedImage("albedo") : grey();
+  } else if (name === "user" && userMesh) mesh = userMesh;
+  else mesh = await (await api(`/api/mesh/${name === "bake" ? "sphere" : name}`)).json();
+  if (mine !== meshLoads) return;  // another mesh was chosen while this one loaded
   const wasBake = bakeActive;
-  bakeActive = name === "bake" && view === "3d";
+  bakeActive = bake;
   if (wasBake && !bakeActive) { textureStale = true; albedoFor = null; }  // the generated map and colour again
-  if (bakeActive) {  // the low-poly with the maps baked for it, at its own UVs (UV scale 1)
-    viewer.setMesh(await (await api("/api/bake/mesh")).json());
-    viewer.setTexture("normal", await bakedImage("normal"));
-    viewer.setTexture("base", state.bake.maps.includes("albedo") ? await bakedImage("albedo") : grey());
+  viewer.setMesh(mesh);
+  if (bakeActive) {
+    viewer.setTexture("normal", normal);
+    viewer.setTexture("base", base);
     $("uv_scale").value = "1";
-  } else if (name === "user" && userMesh) viewer.setMesh(userMesh);
-  else viewer.setMesh(await (await api(`/api/mesh/${name === "bake" ? "sphere" : name}`)).json());
+  }
   $("materials").disabled = !(name === "user" && modelParts);
   lightingControls();
   await draw();
