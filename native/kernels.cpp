@@ -869,7 +869,7 @@ void check_index(const int32_t *faces, size_t m, size_t nv, const char *what) {
 
 void check_tri(const int64_t *tri, size_t n, size_t nf, bool allow_miss, const char *what) {
     for (size_t i = 0; i < n; ++i)
-        if ((tri[i] < 0 && !(allow_miss && tri[i] < 0)) || tri[i] >= static_cast<int64_t>(nf))
+        if ((tri[i] < 0 && !allow_miss) || tri[i] >= static_cast<int64_t>(nf))
             throw std::invalid_argument(std::string(what) + ": a triangle index outside the mesh");
 }
 

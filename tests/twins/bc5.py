@@ -1,28 +1,6 @@
 """Twin of native/kernels.cpp's BC5 encoder (was normalkit.maps._bc5; numba): its search and arithmetic, in order.
+The rules of the search (qualities, the joint pass, the cost per texel) are stated once, in normalkit.maps._bc5."""
 
-
-Each 4x4 block stores, per channel, two endpoints e0 > e1 (8-bit) and a 3-bit index per texel into the palette
-``e0, e1, (6 e0 + e1) // 7, ..., (e0 + 6 e1) // 7`` (integer division, as texture2ddecoder decodes it: tested in
-tests/test_compress.py; the D3D rule's exact interpolation differs by under one step). The targets are the float
-map's x and y, not their 8-bit rounding, so no half step is lost before the block is made.
-
-Per channel (``quality``):
-
-- fast: endpoints at the block's extremes, then one least-squares refit of both endpoints to the indices chosen;
-- normal: refits until they stop improving; where the block spans more than 7 steps, insets of the extremes
-  (outliers cost less than a palette spread over them), a refit and ``WALK`` moves to the best pair within one
-  step; then the joint pass. It matches the exhaustive per-channel search's mean on a noisy map (the test);
-- best: every pair within ``2 + range / 8`` steps of the extremes, then a longer joint pass.
-
-The joint pass (both channels spanning more than 7 steps) re-chooses each channel's endpoints given the other's
-decoded error, ``JOINT_WALK`` moves: a texel's angle is about ``sqrt(dx² + dy²)`` (flat normals; the tilt weights
-are near 1 where BC5's error is large), so the cost per texel is ``(dx² + dy²)^(3/4)``: between the squared error
-a BC4 encoder minimises alone (which keeps the p99 down) and the mean angle itself (which alone trades p99 for
-the mean). Indices are the nearest palette entries whatever the cost, which grows with the distance.
-
-Every loop is over integers, float64 and float32 in a fixed order, without fast-math: the same bytes on every CPU
-(tests/test_determinism.py compiles it for other targets too).
-"""
 from __future__ import annotations
 
 import numba

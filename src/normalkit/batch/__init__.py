@@ -10,8 +10,7 @@ docs/scaling.md says how to use it on a laptop and on a cluster.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from .._lazy import lazy
 
 #: names by the module that holds them, imported when first used (the command line's parser reads
 #: normalkit.batch.options at start-up, and that should not load the driver, Dask's client or the ledger)
@@ -23,13 +22,4 @@ __all__ = ["DaskExecutor", "Job", "Ledger", "LocalExecutor", "Result", "connect"
            "run_group", "run_job", "run_jobs"]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy(__name__, _LAZY, __all__)

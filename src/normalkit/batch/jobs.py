@@ -115,9 +115,9 @@ def run_group(jobs: list[Job], threads: int | None = None) -> list[Result]:
     if threads is None:
         threads = _worker_threads()
     if threads:
-        from .._threads import use_threads
+        from .._native import set_threads  # for this thread's kernel calls
 
-        use_threads(threads)
+        set_threads(max(1, threads))
     return [run_job(j) for j in jobs]
 
 

@@ -5,9 +5,7 @@ line's parser needs) does not load NumPy and the kernels."""
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
+from .._lazy import lazy
 from .options import DEFAULTS, DETAIL_PRESETS, EDGES, MAX_BANDS, SOURCES, GenerateOptions
 
 _LAZY = {"dequantize_height": "height", "height_from_image": "height", "KERNELS": "normals", "band_sigma": "normals",
@@ -18,13 +16,4 @@ __all__ = ["DEFAULTS", "DETAIL_PRESETS", "EDGES", "KERNELS", "MAX_BANDS", "SOURC
            "preload"]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy(__name__, _LAZY, __all__)

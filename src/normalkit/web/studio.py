@@ -104,12 +104,12 @@ class Studio:
     def cores_shared(self) -> Iterator[None]:
         """Concurrent requests share the cores: each one's kernels get cores / (requests running) threads, so
         eight clients do not start eight teams of threads that spin against each other."""
-        from .._threads import use_threads
+        from .._native import set_threads  # for this thread's kernel calls
 
         with self._busy_lock:
             self._busy += 1
             share = max(1, (os.cpu_count() or 1) // self._busy)
-        use_threads(share)
+        set_threads(share)
         try:
             yield
         finally:
